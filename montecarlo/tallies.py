@@ -614,6 +614,13 @@ def spherical_rectangle(px, py, depth, x0, x1, y0, y1, u, v):
     return S, px + xu, py + yv
 
 
+SR_MIN_SLOPE2 = 1e-6
+"""(depth / horizontal distance)^2 below which :func:`nee_per_bin` estimates a near bin by a point
+uniform in it: at depth/distance 1e-3 the solid angle of :func:`spherical_rectangle` is still
+good to 4e-9 (relative, against the Van Oosterom-Strackee formula), at 1e-6 only to 3e-3, and
+at 2.6e-10 it is 0 (a sampled direction then divides by zero)."""
+
+
 @njit(cache=True)
 def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng):
     """Next-event estimate, method ``"per-bin"``: one point in every bin within reach of the vertex.
@@ -624,7 +631,9 @@ def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng):
     * far bins (distance from V to B >= ``near``): Q uniform in B, estimate K(V, Q);
     * near bins: Q uniform in the solid angle S that B subtends at V (:func:`spherical_rectangle`),
       estimate (S / |B|) w p exp(-sigma_t R) T(mu), which is bounded, so the variance stays finite
-      (a point estimate at Q would have infinite variance from vertices just below Q).
+      (a point estimate at Q would have infinite variance from vertices just below Q); but a near
+      bin that V sees nearly edge-on (depth < 1e-3 of the horizontal distance, ``SR_MIN_SLOPE2``)
+      takes the point estimate, which is bounded by depth / distance^3 there.
 
     Reach roulette (saves the work for far bins, unbiased): with E ~ Exp(1) drawn once per vertex,
     bin k is evaluated only if sigma_t R_k < L + E, R_k the distance from V to the bin rectangle and
@@ -664,7 +673,9 @@ def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng):
         tau_min = sigma_t * math.sqrt(rmin2)
         if tau_min >= lim:
             continue
-        if rmin2 >= near2:
+        # seen nearly edge-on (depth < SR_MIN_SLOPE x the horizontal distance to B) the spherical
+        # rectangle loses its solid angle to round-off; the point estimate is bounded there
+        if rmin2 >= near2 or d2 < SR_MIN_SLOPE2 * (rmin2 - d2):
             qx = xa + uniform(rng) * dx
             qy = -hw + uniform(rng) * 2.0 * hw
             rx = qx - vx

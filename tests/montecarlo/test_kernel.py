@@ -180,3 +180,33 @@ def test_spherical_rectangle_is_finite_in_degenerate_places():
                 S, qx, qy = spherical_rectangle(px, py, depth, x0, x1, y0, y1, rng.random(), rng.random())
                 assert math.isfinite(S) and 0 < S <= 2 * math.pi + 1e-9, (px, py, depth, S)
                 assert x0 - 1e-9 <= qx <= x1 + 1e-9 and y0 - 1e-9 <= qy <= y1 + 1e-9, (px, py, depth, qx, qy)
+
+
+
+def _nee_per_bin_scores(vertex, direction, n_draws, seed=3):
+    """Per-bin mean and standard error of nee_per_bin at one vertex (unit weight, sigma_t = 2,
+    g = 0, eta = 1) on the bins of the sigma_a = 1 paper panels: [-16.25, 16.25] in 65, width 0.5."""
+    from montecarlo.tallies import PlaneNEE, TallySpec, nee_per_bin
+
+    tg = TallySpec(plane_nee=PlaneNEE((-16.25, 16.25, 65), 0.5, reach=float("inf"), method="per-bin")).geometry()
+    st = batch_states(seed, 1, 0)[0, 4:].copy()
+    acc = np.zeros((n_draws, 1, 65))
+    for i in range(n_draws):
+        nee_per_bin(*vertex, *direction, 1.0, 0, 2.0, 0.0, 1.0, tg, acc[i], st)
+    return acc[:, 0].mean(axis=0), acc[:, 0].std(axis=0) / math.sqrt(n_draws)
+
+
+def test_nee_per_bin_at_a_vertex_seen_edge_on():
+    """The first vertex of a 45-degree photon after a flight of 3.6e-10 (depth 2.6e-10) sees the
+    bin [-0.75, -0.25] nearly edge-on; the spherical-rectangle sampler once divided by zero there.
+    The scores are finite, and that bin's mean equals (1 / |B|) int_B exp(-2 R) d / (4 pi R^3) dA
+    by quadrature (z-test, |z| < 4: false-failure rate 6.3e-5)."""
+    d = 2.572484625401565e-10
+    mean, se = _nee_per_bin_scores((d, 0.0, -d), (math.sqrt(0.5), 0.0, -math.sqrt(0.5)), 4000)
+    assert np.all(np.isfinite(mean)) and mean[32] > 0
+    xs = np.linspace(-0.75, -0.25, 801)
+    ys = np.linspace(-0.25, 0.25, 801)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    R = np.sqrt((X - d) ** 2 + Y**2 + d**2)
+    ref = np.trapezoid(np.trapezoid(np.exp(-2 * R) * d / (4 * math.pi * R**3), ys, axis=1), xs) / 0.25
+    assert abs(mean[31] - ref) < 4 * se[31], (mean[31], ref, se[31])
