@@ -52,7 +52,7 @@ def main(argv=None) -> None:
                          target=Target(0.01, r_min=0.5, time_limit=a.limit_factor * goal))
             t = time.perf_counter() - t0
             tg = r.stats["target"]
-            err = tg["error_unflagged"]
+            err = tg["error_reached"]
             extra = "" if tg["met"] else (f", extrapolated {t * (err / 0.01) ** 2:.0f} s" if err else "")
             print(f"σa = {sa:g} (goal {goal:.0f} s)  {label:48s} {t:6.1f} s  {r.photons:>11,d} photons  "
                   f"{'met' if tg['met'] else 'not met'}: worst bin {err if err is None else f'{err:.2%}'}, "

@@ -21,7 +21,13 @@ too small more often than its nominal rate. Each bin records
 
 A bin is flagged ``heavy_tail`` when G exceeds the one-sided Grubbs critical value for B normal
 batch sums at level :data:`HEAVY_TAIL_ALPHA` (1e-4: a bin whose batch sums are normal is flagged
-once in 10,000). A flagged bin is shown but never used for metrics, tolerances or a target.
+once in 10,000). A flagged bin is shown but never used for metrics or tolerances. A target counts
+it at its own error: one batch moves a bin's mean by G sqrt(B) / (B - 1) <= 1 of its standard
+error (equal batches), so at a met target no batch moves a counted bin by more than the target,
+flagged or not. Skewed batch sums with finite variance are flagged often at a few per cent
+error (the far bins of a next-event tally: a photon that reaches far contributes many times a
+typical one; measured: 6-9 of 33 bins flagged at 3-7%, sigma_a = 0.3, 4e6 photons), and less
+as the photons grow; counting them as unmet kept such runs going to their time limit.
 
 Targets. :class:`Target` asks that the relative standard error of the counted bins be at most
 ``error``: bins of the plane-of-incidence tallies (of the radial and 2D-map tallies for a run
@@ -196,10 +202,8 @@ class TargetStatus:
     """Where a run stands against its :class:`Target`.
 
     ``reached``: the ``fraction`` quantile of the counted bins' relative errors (the largest for
-    fraction 1), a flagged bin counting as not met (infinite); ``unflagged``: the same quantile
-    over the unflagged bins only; ``counted``, ``met``, ``flagged``: numbers of bins;
-    ``sizing``: the quantile with flagged bins at their own error but at least the target, for
-    sizing the next round.
+    fraction 1), flagged bins counted at their own error; ``unflagged``: the same quantile over
+    the unflagged bins only; ``counted``, ``met``, ``flagged``: numbers of bins.
     """
 
     reached: float
@@ -207,7 +211,6 @@ class TargetStatus:
     counted: int
     met: int
     flagged: int
-    sizing: float
 
     def is_met(self, target: Target) -> bool:
         return self.counted > 0 and self.reached <= target.error
@@ -233,11 +236,8 @@ def target_status(target: Target, tallies, values: dict) -> TargetStatus:
         flag_all.append(flag[use])
     rel = np.concatenate(rel_all) if rel_all else np.zeros(0)
     flag = np.concatenate(flag_all) if flag_all else np.zeros(0, dtype=bool)
-    return TargetStatus(reached=_quantile(np.where(flag, np.inf, rel), target.fraction),
-                        unflagged=_quantile(rel[~flag], target.fraction), counted=int(rel.size),
-                        met=int(np.sum((rel <= target.error) & ~flag)), flagged=int(flag.sum()),
-                        sizing=_quantile(np.where(flag, np.maximum(rel, target.error * (1 + 1e-9)), rel),
-                                         target.fraction))
+    return TargetStatus(reached=_quantile(rel, target.fraction), unflagged=_quantile(rel[~flag], target.fraction),
+                        counted=int(rel.size), met=int(np.sum(rel <= target.error)), flagged=int(flag.sum()))
 
 
 def next_round(photons_done: int, sizing_error: float, target: Target) -> int:

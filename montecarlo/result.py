@@ -208,17 +208,19 @@ class Result:
         tg = self.stats.get("target")
         if not tg:
             return ""
-        if tg["stopped_by"] == "target":
-            how = "target met"
+        if tg["met"]:
+            how = "target met" + {"target": "", "time_limit": " when the time limit stopped the run",
+                                  "max_photons": " at the photon cap"}.get(tg["stopped_by"], " when interrupted")
         elif tg["stopped_by"] == "time_limit":
             how = f"stopped by the time limit ({tg['time_limit']:g} s) before the target"
         elif tg["stopped_by"] == "max_photons":
             how = f"stopped at the photon cap ({tg['max_photons']:,d}) before the target"
         else:
             how = "interrupted before the target"
-        worst = tg.get("error_unflagged")
+        worst = tg.get("error_reached")
         worst = "n/a" if worst is None else f"{worst:.3%}"
-        return (f"{how}: worst bin {worst} against {tg['error']:.3%} over {tg['bins_counted']} bins with "
+        share = "all" if tg["fraction"] >= 1 else f"{tg['fraction']:.0%} of"
+        return (f"{how}: {worst} reached against {tg['error']:.3%} in {share} {tg['bins_counted']} bins with "
                 f"Rd >= {tg['floor']:g} ({tg['bins_met']} met, {tg['bins_flagged']} flagged heavy-tailed), "
                 f"{len(self.stats.get('rounds', []))} rounds\n")
 

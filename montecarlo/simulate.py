@@ -423,23 +423,23 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
                 diag += d
                 rounds.append(int(d[:, D_PHOTONS].sum()))
                 done_before += rounds[-1]
+                if target is not None:
+                    status = target_status(target, tallies, _target_values(names, sums, diag[:, D_PHOTONS], areas))
+                    if bar is not None:
+                        bar.set_postfix_str(f"worst {status.reached:.2%} ({status.flagged} flagged) -> target "
+                                            f"{target.error:.2%}", refresh=True)
                 if intr.hit:
                     stopped_by = "interrupt"
+                    break
+                if target is not None and status.is_met(target):
+                    stopped_by = "target"
                     break
                 if should_stop():
                     stopped_by = "time_limit"
                     break
                 if target is None:
                     break
-                n_b = diag[:, D_PHOTONS]
-                status = target_status(target, tallies, _target_values(names, sums, n_b, areas))
-                if bar is not None:
-                    bar.set_postfix_str(f"worst {status.unflagged:.2%} ({status.flagged} flagged) -> target "
-                                        f"{target.error:.2%}", refresh=True)
-                if status.is_met(target):
-                    stopped_by = "target"
-                    break
-                n_round = next_round(done_before, status.sizing, target)
+                n_round = next_round(done_before, status.reached, target)
                 if n_round < 1:
                     stopped_by = "max_photons"
                     break
@@ -454,8 +454,6 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     n_done = int(n_b.sum())
     if n_done == 0:
         raise KeyboardInterrupt
-    if target is not None and stopped_by != "target":
-        status = target_status(target, tallies, _target_values(names, sums, n_b, areas))
 
     W = tallies.view_weights()
     views = tallies.views()
@@ -497,7 +495,7 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
 
         stats["target"] = {**target.inputs(), "time_limit": target.time_limit, "error_reached": finite(status.reached),
                            "error_unflagged": finite(status.unflagged), "bins_counted": status.counted,
-                           "bins_met": status.met, "bins_flagged": status.flagged, "met": stopped_by == "target",
+                           "bins_met": status.met, "bins_flagged": status.flagged, "met": status.is_met(target),
                            "stopped_by": stopped_by}
 
     def num(key):  # JSON-safe: a missing standard error (1 finished batch) is null

@@ -223,7 +223,7 @@ def test_trace_to_a_target(tmp_path, capsys):
     path = tmp_path / "t.npz"
     code, text, _ = _run(["trace", "--sigma-s", "1", "--sigma-a", "0.3", "--grid", "-3.25:3.25:13", "--estimator",
                           "strip", "--target-error", "0.05", "--quiet", "--output", str(path)], capsys)
-    assert code == 0 and text.startswith("target met: worst bin")
+    assert code == 0 and text.startswith("target met: ") and " reached against " in text
     res = Result.load(path)
     x, v, e = res.plane_profile()
     assert np.all(e[v >= 1e-8] / v[v >= 1e-8] <= 0.05)

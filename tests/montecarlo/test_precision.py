@@ -170,3 +170,39 @@ def test_error_bars_are_honest_near_middle_and_far():
         print(f"{name}: chi2/dof = {chi2 / dof:.3f} over {dof} bins")
         assert dof >= 250, (name, dof)
         assert 0.7 <= chi2 / dof <= 1.4, (name, chi2 / dof, dof)
+
+
+def test_target_counts_flagged_bins_at_their_own_error():
+    """A flagged bin is met when its error is (a single batch moves its mean by at most one
+    standard error), and the status says how many were flagged."""
+    from montecarlo.precision import target_status
+
+    spec = TallySpec(plane_strip=PlaneStrip((-2.0, 2.0, 4), 0.5))
+    v = np.ones(4)
+    e = np.array([0.01, 0.02, 0.03, 0.2])
+    flag = np.array([False, True, False, False])
+    st = target_status(Target(0.05, fraction=0.75), spec, {"plane_strip": (v, e, flag)})
+    assert (st.counted, st.met, st.flagged) == (4, 3, 1)
+    assert st.reached == pytest.approx(0.03) and st.is_met(Target(0.05, fraction=0.75))
+    assert st.unflagged == pytest.approx(0.2)  # 75% quantile of the 3 unflagged bins: the 3rd
+    every = target_status(Target(0.05), spec, {"plane_strip": (v, e, flag)})
+    assert every.reached == pytest.approx(0.2) and not every.is_met(Target(0.05))
+
+
+def test_one_batch_moves_a_mean_by_at_most_its_standard_error():
+    """The bound behind counting flagged bins: leaving out any one of B equal batches moves the
+    mean by G sqrt(B) / (B - 1) <= 1 standard errors, G Grubbs' statistic."""
+    rng = np.random.default_rng(9)
+    n = np.full(64, 100.0)
+    s = rng.pareto(1.1, (64, 2000)) * 100
+    s[5, 0] = 1e9  # one batch holding almost all of a bin
+    m, se = batch_means(s, n)
+    _, g, _ = heavy_tail(s, n)
+    for b in range(64):
+        keep = np.arange(64) != b
+        m_b = s[keep].sum(axis=0) / n[keep].sum()
+        moved = np.abs(m - m_b) / se
+        assert np.all(moved <= 1.0 + 1e-9)
+    top = np.argmax(s, axis=0)
+    m_top = (s.sum(axis=0) - s[top, np.arange(2000)]) / (n.sum() - 100.0)
+    np.testing.assert_allclose(np.abs(m - m_top) / se, g * 8.0 / 63.0, rtol=1e-9)
