@@ -431,13 +431,13 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
                 if intr.hit:
                     stopped_by = "interrupt"
                     break
-                if target is not None and status.is_met(target):
-                    stopped_by = "target"
-                    break
-                if should_stop():
+                if should_stop():  # a round cut short: stats["target"]["met"] still says where it got
                     stopped_by = "time_limit"
                     break
                 if target is None:
+                    break
+                if status.is_met(target):
+                    stopped_by = "target"
                     break
                 n_round = next_round(done_before, status.reached, target)
                 if n_round < 1:

@@ -206,3 +206,13 @@ def test_one_batch_moves_a_mean_by_at_most_its_standard_error():
     top = np.argmax(s, axis=0)
     m_top = (s.sum(axis=0) - s[top, np.arange(2000)]) / (n.sum() - 100.0)
     np.testing.assert_allclose(np.abs(m - m_top) / se, g * 8.0 / 63.0, rtol=1e-9)
+
+
+def test_a_target_met_when_the_time_limit_stops_the_run_says_both():
+    """The time limit cuts the first round short; the loose target is met by what was traced."""
+    res = simulate(M, 0.0, 64 * 200_000, 3, tallies=SPEC, progress=False,
+                   target=Target(0.9, fraction=0.2, time_limit=0.2))
+    tg = res.stats["target"]
+    assert tg["stopped_by"] == "time_limit" and tg["met"] and tg["error_reached"] <= 0.9
+    assert res.target_line().startswith("target met when the time limit stopped the run: ")
+    assert res.photons < 64 * 200_000
