@@ -90,8 +90,12 @@ class Splitting:
     |x|, r of the run's spatial tallies; kappa = sigma_tr + ln(rho_max / rho0) / rho_max, i.e.
     the diffusion decay rate sigma_tr (at least 0.05 sigma_t') plus a gain of rho_max / rho0
     over the tallied range, which makes up for the power-law part of Rd's fall-off; plane =
-    kappa when the run's spatial tallies are all plane-of-incidence ones (the importance then
-    also falls away from y = 0, where those tallies cannot use a photon), else 0.
+    kappa when the run has a plane-of-incidence tally (the importance then also falls away from
+    y = 0, where that tally cannot use a photon), else 0. With a radial tally beside the plane
+    one the window serves the plane tally, the one a target counts (:func:`target_tallies`):
+    sigma_s = 1, sigma_a = 0.01, normal incidence, plane and radial tallies, 1e6 photons, the
+    worst plane bin's FOM was 1.7-2.5x and the median's 2.4-2.9x that of plane = 0 (its radial
+    annuli far out get fewer tracks).
     Measured for sigma_s = 1, sigma_a = 0.01, theta_i = 45, bins to |x| = 16: ~3 tracks per
     photon, and 1% in every NEE bin ~20x sooner than without splitting
     (benchmarks/bench_tracer.py --study).
@@ -134,9 +138,8 @@ class Splitting:
         else:
             kappa = float(self.kappa)
         if self.plane is None:
-            only_plane = tallies.radial is None and tallies.map2d is None and any(
-                getattr(tallies, n) is not None for n in ("plane_strip", "plane_sector", "plane_nee"))
-            plane = kappa if only_plane else 0.0
+            has_plane = any(getattr(tallies, n) is not None for n in ("plane_strip", "plane_sector", "plane_nee"))
+            plane = kappa if has_plane else 0.0
         else:
             plane = float(self.plane)
         for name, v in (("kappa", kappa), ("power", self.power), ("rho0", rho0), ("rho_max", rho_max),
