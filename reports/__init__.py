@@ -12,13 +12,14 @@ Figure families (``--only`` takes a family or a figure name):
 - ``appearance``: sRGB swatches with CIEDE2000 and the glow images (:mod:`reports.appearance`);
 - ``summary``: the summary table and the cheapest model per scene (:mod:`reports.summary`);
 - ``render``: a lit disk rendered: the slides' estimator, rejection control, images against the
-  tracer (:mod:`reports.render`).
+  tracer (:mod:`reports.render`);
+- ``ground-truth``: each stored reference against its precision target (:mod:`reports.ground_truth`).
 
 Examples
 --------
 >>> from reports import FAMILIES
 >>> list(FAMILIES)
-['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render']
+['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth']
 """
 
 from __future__ import annotations
@@ -42,13 +43,15 @@ FAMILIES = {
     "appearance": "Appearance of the Jensen materials: swatches and glow",
     "summary": "Summary table and the cheapest model within 5% / 10%",
     "render": "Rendering a lit disk: the slides' estimator, rejection control, and the models' images",
+    "ground-truth": "Ground truth: each stored reference against its precision target",
 }
 
 
 def _figure_names() -> dict[str, str]:
-    from . import accuracy_speed, paper_profiles, render
+    from . import accuracy_speed, ground_truth, paper_profiles, render
 
     names = {paper_profiles.figure_name(t, e): "paper" for t, e, _ in paper_profiles.CASES}
+    names[ground_truth.FIGURE] = "ground-truth"
     names.update({n: "render" for n in render.FIGURES})
     names.update({f"accuracy-speed-{r}": "accuracy-speed" for r in accuracy_speed.REGIMES})
     names.update({"stability-maps": "stability", "appearance-swatches": "appearance", "appearance-glow": "appearance",
@@ -81,7 +84,7 @@ def _scenes_for(family: str) -> list[str]:
         return stability_maps.map_scenes()
     if family == "appearance":
         return appearance.appearance_scenes()
-    if family == "render":  # reads its own stored disk images (profiles.disk_images)
+    if family in ("render", "ground-truth"):  # no model evaluations: its own disk images / the run records
         return []
     return profiles.scene_names()
 
@@ -99,7 +102,7 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
     "summary": {...} or None, "index": path, "notes": [...], "evaluator": Evaluator, "seconds": float}."""
     import profiles
 
-    from . import accuracy_speed, appearance, index, paper_profiles, render, stability_maps, summary
+    from . import accuracy_speed, appearance, ground_truth, index, paper_profiles, render, stability_maps, summary
     from .common import PAPER_MODELS, Evaluator, ReferenceSet, check_models
 
     t_start = time.perf_counter()
@@ -125,7 +128,8 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
     ev.save_cache()
     log(f"  models evaluated in {time.perf_counter() - t0:.1f} s")
     builders = {"paper": paper_profiles.build, "accuracy-speed": accuracy_speed.build,
-                "stability": stability_maps.build, "appearance": appearance.build, "render": render.build}
+                "stability": stability_maps.build, "appearance": appearance.build, "render": render.build,
+                "ground-truth": ground_truth.build}
     sections, all_figs, summary_out = {}, [], None
     failed = {}
     for fam in families:

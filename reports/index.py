@@ -14,7 +14,7 @@ from pathlib import Path
 __all__ = ["figure_section", "summary_section", "write_index", "MANIFEST"]
 
 MANIFEST = "manifest.json"
-_ORDER = ("paper", "accuracy-speed", "stability", "appearance", "summary", "render")
+_ORDER = ("paper", "accuracy-speed", "stability", "appearance", "summary", "render", "ground-truth")
 
 _CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1500px;color:#222;line-height:1.4}

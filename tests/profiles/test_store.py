@@ -54,12 +54,22 @@ def test_the_real_catalogue_is_valid():
 
 
 def test_every_stored_reference_still_matches_its_scene():
-    """The stored references were traced with the per-bin next-event method, which the catalogue
-    pins: each of them loads (intact, inputs hash and scene match)."""
+    """Every stored reference loads (intact, inputs hash and scene match), was traced with the
+    estimator its scene names (montecarlo.estimators.choose) and to its scene's target, and
+    records how far it got."""
     names = [n for n in profiles.scene_names() if reference_path(n).exists()]
     assert len(names) >= 100
     assert profiles.stored() == names
-    assert {profiles.load(n).result.tallies.plane_nee.method for n in names[:5]} == {"per-bin"}
+    for n in names:
+        ref = profiles.load(n)
+        sc = ref.scene
+        assert ref.plane_tally == ("plane_nee" if sc.plane_estimator == "nee" else "plane_strip")
+        if sc.plane_estimator == "nee":
+            assert ref.result.tallies.plane_nee.method == sc.nee_method
+        assert (ref.result.options.get("splitting") is not None) == sc.splitting
+        tg = ref.result.stats["target"]
+        assert tg["error"] == sc.target().error and tg["stopped_by"] in ("target", "time_limit")
+        assert tg["met"] or tg["stopped_by"] == "time_limit"
 
 
 def test_bad_catalogue_entries_are_errors(tmp_path):

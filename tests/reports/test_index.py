@@ -12,7 +12,9 @@ def test_index_references_every_figure_file(tiny_report):
     html = (out / "index.html").read_text()
     links = set(re.findall(r"(?:src|href)='([^'#]+)'", html))
     written = {p.name for f in tiny_report["figures"] for p in f.files}
-    assert written == {p.name for p in out.glob("*.png")} | {p.name for p in out.glob("*.pdf")}
+    images = {n for n in written if n.endswith((".png", ".pdf"))}  # (ground-truth adds its .md and .csv)
+    assert images == {p.name for p in out.glob("*.png")} | {p.name for p in out.glob("*.pdf")}
+    assert {"ground-truth.md", "ground-truth.csv"} <= written
     assert written <= links
     assert {"summary.md", "summary.html", "summary.csv"} <= links
     assert all((out / link).exists() for link in links)
