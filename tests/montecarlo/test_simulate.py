@@ -66,6 +66,7 @@ def test_record_and_units():
 
 def test_ctrl_c_returns_finished_batches():
     m = Medium(sigma_s=10.0, sigma_a=0.01, g=0.9)
+    before = signal.getsignal(signal.SIGINT)  # default_int_handler; SIG_IGN under nohup
     timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     try:
@@ -77,8 +78,8 @@ def test_ctrl_c_returns_finished_batches():
     assert 0 < res.photons < res.photons_requested
     assert res.stats["batches_done"] >= 1
     assert math.isfinite(res.total()[0])
-    # the default SIGINT handler is back
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # the SIGINT handler from before the run is back
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_direction_histogram_and_orders():
