@@ -27,7 +27,10 @@ error (equal batches), so at a met target no batch moves a counted bin by more t
 flagged or not. Skewed batch sums with finite variance are flagged often at a few per cent
 error (the far bins of a next-event tally: a photon that reaches far contributes many times a
 typical one; measured: 6-9 of 33 bins flagged at 3-7%, sigma_a = 0.3, 4e6 photons), and less
-as the photons grow; counting them as unmet kept such runs going to their time limit.
+as the photons grow; counting them as unmet kept such runs going to their time limit. The flag
+is conservative: over 50 pairs of independent runs (sigma_a = 0.05, 45 deg, the default
+estimator) the flagged bins' differences had chi-square/dof 0.98 and 1.00 in the middle and
+far ranges (370 and 899 bins), the unflagged ones 1.05 and 1.22.
 
 Targets. :class:`Target` asks that the relative standard error of the counted bins be at most
 ``error``: bins of the plane-of-incidence tallies (of the radial and 2D-map tallies for a run

@@ -147,9 +147,12 @@ def test_ctrl_c_stops_within_about_a_second():
 @pytest.mark.slow
 def test_error_bars_are_honest_near_middle_and_far():
     """Independent seeds: the differences of pairs of runs, in units of their combined standard
-    errors, have chi-square/dof in [0.7, 1.4] in each distance range (unflagged bins only).
-    At least 250 degrees of freedom per range (50 pairs): chi-square/dof has sd <= 0.09, so the
-    band is beyond -3.3 / +4.4 sd (false-failure rate below 1e-3 per range)."""
+    errors, have chi-square/dof in [0.7, 1.4] in each distance range, over the bins flagged in
+    neither run and (where they are 250 or more) over the bins flagged heavy-tailed in either.
+    At least 250 degrees of freedom per set (50 pairs): chi-square/dof has sd <= 0.09, so the
+    band is beyond -3.3 / +4.4 sd (false-failure rate below 1e-3 per set). Measured: unflagged
+    0.96 / 1.05 / 1.22 (345 / 430 / 401 bins), flagged 0.98 / 1.00 in the middle and far ranges
+    (370 / 899): the flag marks skewed batch sums, not error bars that are too small."""
     m = Medium(1.0, 0.05)
     est = choose(m, 45.0, r_max=12.0)  # the default estimator: the one the references use
     assert est["plane_estimator"] == "nee"
@@ -159,17 +162,21 @@ def test_error_bars_are_honest_near_middle_and_far():
     x = runs[0].plane_profile()[0]
     ranges = {"near": np.abs(x) < 2, "middle": (np.abs(x) >= 2) & (np.abs(x) < 6), "far": np.abs(x) >= 6}
     for name, sel in ranges.items():
-        chi2, dof = 0.0, 0
-        for a, b in zip(runs[::2], runs[1::2]):
-            _, va, ea = a.plane_profile()
-            _, vb, eb = b.plane_profile()
-            ok = sel & ~a.heavy_tail("plane_nee") & ~b.heavy_tail("plane_nee") & (va > 0) & (vb > 0)
-            d = (va - vb)[ok] / np.hypot(ea, eb)[ok]
-            chi2 += float(np.sum(d * d))
-            dof += int(ok.sum())
-        print(f"{name}: chi2/dof = {chi2 / dof:.3f} over {dof} bins")
-        assert dof >= 250, (name, dof)
-        assert 0.7 <= chi2 / dof <= 1.4, (name, chi2 / dof, dof)
+        for flagged in (False, True):
+            chi2, dof = 0.0, 0
+            for a, b in zip(runs[::2], runs[1::2]):
+                _, va, ea = a.plane_profile()
+                _, vb, eb = b.plane_profile()
+                fl = a.heavy_tail("plane_nee") | b.heavy_tail("plane_nee")
+                ok = sel & (fl if flagged else ~fl) & (va > 0) & (vb > 0)
+                d = (va - vb)[ok] / np.hypot(ea, eb)[ok]
+                chi2 += float(np.sum(d * d))
+                dof += int(ok.sum())
+            print(f"{name} {'flagged' if flagged else 'unflagged'}: chi2/dof = {chi2 / max(dof, 1):.3f} over {dof} bins")
+            if flagged and dof < 250:
+                continue
+            assert dof >= 250, (name, dof)
+            assert 0.7 <= chi2 / dof <= 1.4, (name, flagged, chi2 / dof, dof)
 
 
 def test_target_counts_flagged_bins_at_their_own_error():
