@@ -43,7 +43,7 @@ def precision_row(ref) -> dict:
             "fraction": tg.get("fraction"), "reached": np.inf if tg and reached is None else reached,
             "bins_counted": tg.get("bins_counted"), "bins_met": tg.get("bins_met"),
             "bins_flagged": tg.get("bins_flagged"), "met": tg.get("met"), "stopped_by": tg.get("stopped_by"),
-            "photons": int(sum(st["rounds"]) if "rounds" in st else sum(st.get("photons_per_batch", []))),
+            "photons": int(ref.result.photons),
             "runtime_s": float(st.get("runtime_s", np.nan)), "estimator": _estimator(ref)}
 
 
