@@ -18,7 +18,7 @@ Examples
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -168,12 +168,6 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
             raise ValueError(f"scene {name}: target must be a table with error and optionally "
                              f"{sorted(TARGET_KEYS - {'error'})}; got {target!r}")
     medium = medium_of(name, d)
-    unit = medium.mean_free_path if d.get("units", "mfp") == "mfp" else 1.0
-    reach = (target or {}).get("x_max", d.get("x_max", 16.0)) * unit
-    choice = choose(medium, check_theta_i(d.get("theta_i", 0.0)), r_max=reach)
-    est = d.get("plane_estimator", choice["plane_estimator"])
-    if est not in PLANE_ESTIMATORS:
-        raise ValueError(f"scene {name}: plane_estimator must be one of {PLANE_ESTIMATORS}; got {est!r}")
     tallies = tuple(d.get("tallies", ("plane", "total")))
     bad = set(tallies) - set(TALLY_NAMES)
     if bad:
@@ -188,10 +182,15 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
                  units=units, batches=int(d.get("batches", 64)), material=d.get("material"),
                  channel=d.get("channel"), note=str(d.get("note", "")),
                  target_spec=tuple(sorted((target or {}).items())),
-                 time_limit=None if d.get("time_limit") is None else float(d["time_limit"]),
-                 plane_estimator=est, splitting=bool(d.get("splitting", choice["splitting"])),
+                 time_limit=None if d.get("time_limit") is None else float(d["time_limit"]))
+    t = sc.target()  # a bad target or tally is an error of the catalogue, not of a later run
+    reach = t.r_max if t is not None else sc.x_max * sc.length_scale  # the farthest counted bin
+    choice = choose(medium, sc.theta_i, r_max=reach)
+    est = d.get("plane_estimator", choice["plane_estimator"])
+    if est not in PLANE_ESTIMATORS:
+        raise ValueError(f"scene {name}: plane_estimator must be one of {PLANE_ESTIMATORS}; got {est!r}")
+    sc = replace(sc, plane_estimator=est, splitting=bool(d.get("splitting", choice["splitting"])),
                  nee_method=str(d.get("nee_method", choice["nee_method"])))
-    sc.target()  # a bad target or tally is an error of the catalogue, not of a later run
     sc.tally_spec()
     return sc
 
