@@ -18,7 +18,7 @@ skewed): the flag says the extrapolation of such a bin is rough, not that the es
 
 The estimators: the analog strip and next-event estimation (``PlaneNEE`` with the per-vertex
 mixture or the per-bin method), each with and without lateral splitting (weight windows,
-:class:`montecarlo.Splitting`). The rule that ``montecarlo.estimators`` applies is derived from
+``montecarlo.variance.Splitting``). The rule that ``montecarlo.estimators`` applies is derived from
 these numbers; the last run's table is kept in ``benchmarks/estimators.md``.
 """
 
@@ -79,7 +79,7 @@ def measure(sc, name, pilot: float, seed: int = 7) -> dict:
     goal = _scene_target(sc)
     probe = Target(1e-6, floor=goal.floor, r_min=goal.r_min, r_max=goal.r_max, time_limit=pilot)
     res = simulate(sc.medium, sc.theta_i, None, seed, tallies=spec, progress=False, target=probe,
-                   splitting=True if split else None, batches=sc.batches)
+                   variance="splitting" if split else None, batches=sc.batches)
     t = res.stats["runtime_s"]
     tally = "plane_nee" if kind == "nee" else "plane_strip"
     x, v, e = res.plane_profile(tally=tally)

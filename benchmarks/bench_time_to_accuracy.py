@@ -43,12 +43,12 @@ def main(argv=None) -> None:
         rule = choose(m, 45.0, r_max=GRID[1])
         runs = {"per-bin NEE + splitting (issue 3's --split)": ("per-bin", True),
                 "mixture NEE + splitting": ("mixture", True)}
-        print(f"σa = {sa:g}: the default (montecarlo.estimators.choose) is {rule['nee_method']} NEE, splitting "
-              f"{rule['splitting']}")
+        print(f"σa = {sa:g}: the default (montecarlo.estimators.choose) is {rule['nee_method']} NEE, variance "
+              f"{rule['variance']}")
         for label, (method, split) in runs.items():
             spec = TallySpec(plane_nee=PlaneNEE(GRID, 0.5, method=method))
             t0 = time.perf_counter()
-            r = simulate(m, 45.0, None, 11, tallies=spec, progress=False, splitting=True if split else None,
+            r = simulate(m, 45.0, None, 11, tallies=spec, progress=False, variance="splitting" if split else None,
                          target=Target(0.01, r_min=0.5, time_limit=a.limit_factor * goal))
             t = time.perf_counter() - t0
             tg = r.stats["target"]

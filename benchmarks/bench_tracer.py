@@ -52,7 +52,8 @@ from bssrdf_ref import Medium  # noqa: E402
 from montecarlo import PlaneNEE, PlaneStrip, Radial, TallySpec, simulate  # noqa: E402
 from montecarlo.kernel import launch_parameters  # noqa: E402
 from montecarlo.rng import batch_states  # noqa: E402
-from montecarlo.simulate import DEFAULTS, Splitting, trace_batches, window_parameters  # noqa: E402
+from montecarlo.simulate import DEFAULTS, trace_batches  # noqa: E402
+from montecarlo.variance import Splitting, off_vector  # noqa: E402
 
 CASES = {
     "a": (Medium(sigma_s=1.0, sigma_a=0.01, g=0.0, eta=1.0), 2_000_000),
@@ -152,13 +153,13 @@ def study(pilot: float, confirm: bool, threads: int | None, thetas=(0.0, 45.0)) 
             # size the pilot: probes growing 4x until one takes pilot/4, then scale to ~pilot seconds
             n = 6400
             while True:
-                probe = simulate(m, theta, n, seed=3, tallies=spec, progress=False, splitting=split, threads=threads)
+                probe = simulate(m, theta, n, seed=3, tallies=spec, progress=False, variance=split, threads=threads)
                 if probe.stats["runtime_s"] >= pilot / 4 or n > 10**9:
                     break
                 n *= 4
             n = int(n * pilot / max(probe.stats["runtime_s"], 1e-3))
             n = max(6400, n - n % 64)
-            r = simulate(m, theta, n, seed=4, tallies=spec, progress=False, splitting=split, threads=threads)
+            r = simulate(m, theta, n, seed=4, tallies=spec, progress=False, variance=split, threads=threads)
             worst, _ = _worst(r)
             t = r.stats["runtime_s"]
             t1 = t * (worst / 0.01) ** 2 if math.isfinite(worst) else math.inf
@@ -172,7 +173,7 @@ def study(pilot: float, confirm: bool, threads: int | None, thetas=(0.0, 45.0)) 
         if confirm and math.isfinite(n1):
             n = int(n1 * 1.1)
             n -= n % 64
-            r = simulate(m, theta, n, seed=5, tallies=spec, progress=True, splitting=split, threads=threads)
+            r = simulate(m, theta, n, seed=5, tallies=spec, progress=True, variance=split, threads=threads)
             worst, _ = _worst(r)
             print(f"theta_i={theta:4.0f}  confirmed: {label}, {n} photons in {r.stats['runtime_s']:.0f} s, "
                   f"worst rel. err {worst:.4f}", flush=True)
@@ -237,7 +238,7 @@ def tally_speed(repeat: int, scale: float) -> None:
             for th in (1, 2):
                 numba.set_num_threads(th)
                 t0 = time.perf_counter()
-                trace_batches(p, spec.geometry(), window_parameters(None), states, counts, spec.shapes())
+                trace_batches(p, spec.geometry(), off_vector(), states, counts, spec.shapes())
                 wall[th] = min(wall[th], time.perf_counter() - t0)
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
         print(f"    {label:12s} 1 thr {wall[1]:6.2f} s  2 thr {wall[2]:6.2f} s  speed-up {wall[1] / wall[2]:4.2f}x",
@@ -265,7 +266,7 @@ def tally_fom(scale: float) -> None:
             for label in ("strip", "NEE per-bin", "NEE mixture"):
                 spec = TALLIES[label]
                 k = max(3200, int(n * scale * (4 if label == "strip" else 1) / (4 if split else 1)))
-                r, cpu = _timed(m, th, k, 7, tallies=spec, threads=1, splitting=split or None)
+                r, cpu = _timed(m, th, k, 7, tallies=spec, threads=1, variance="splitting" if split else None)
                 r.stats["cpu_s"] = cpu
                 far, every = _fom(r, spec.active()[0])
                 print(f"  {str((ss, sa, g, eta, th)):32s} {label:12s} {'yes' if split else 'no':5s} {k:8d} {cpu:6.2f} "

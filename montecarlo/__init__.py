@@ -6,8 +6,8 @@ DESIGN §1 units (exitance per unit area per unit incident power, specular exclu
 
 Read in order: :mod:`~montecarlo.rng` (streams), :mod:`~montecarlo.phase` (the HG phase function),
 :mod:`~montecarlo.kernel` (launch, hop, drop, spin, roulette), :mod:`~montecarlo.tallies` (what is
-scored and how), :mod:`~montecarlo.simulate` (batches, threads, reduction), :mod:`~montecarlo.result`
-(values, storage), :mod:`~montecarlo.cli`.
+scored and how), :mod:`~montecarlo.variance` (splitting, weight windows), :mod:`~montecarlo.simulate`
+(batches, threads, reduction), :mod:`~montecarlo.result` (values, storage), :mod:`~montecarlo.cli`.
 
 Examples
 --------
@@ -22,7 +22,8 @@ Examples
 
 from .precision import Target
 from .result import Result
-from .simulate import DEFAULTS, CutoffWarning, Splitting, simulate
+from .simulate import DEFAULTS, CutoffWarning, simulate
+from .variance import Splitting
 from .tallies import DirectionHist, Map2D, PlaneNEE, PlaneSector, PlaneStrip, Radial, TallySpec, UniformGrid
 
 __all__ = ["simulate", "Target", "Result", "TallySpec", "Map2D", "Radial", "PlaneStrip", "PlaneSector", "PlaneNEE",

@@ -34,7 +34,7 @@ def trace_batches(p: np.ndarray, tg: np.ndarray, wp: np.ndarray, states: np.ndar
     """Trace a group of batches (in parallel) and return their raw per-batch sums.
 
     A pure function of its arguments: ``p`` (:func:`montecarlo.kernel.launch_parameters`),
-    ``tg`` (:meth:`TallySpec.geometry`), ``wp`` (:func:`montecarlo.simulate.window_parameters`), the batches'
+    ``tg`` (:meth:`TallySpec.geometry`), ``wp`` (the window vector, :mod:`montecarlo.variance.windows`), the batches'
     stream states (rows of :func:`montecarlo.rng.batch_states`, not modified) and photon
     counts, and ``shapes`` (:meth:`TallySpec.shapes`). This is the unit a distributed run
     (one task per batch and round) calls; :func:`montecarlo.simulate.simulate` folds the results in batch order.

@@ -90,9 +90,11 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     g.add_argument("--time-limit", type=float, default=None,
                    help="stop after this many seconds even if the target is not met (the run is still saved)")
     e = p.add_argument_group("estimators and run")
+    e.add_argument("--variance", default=None, metavar="NAME",
+                   help="variance reduction: none or a technique of montecarlo.variance (splitting) (default: the "
+                        "scene's choice by montecarlo.estimators.choose)")
     e.add_argument("--split", action=argparse.BooleanOptionalAction, default=None,
-                   help="lateral splitting for the far field, montecarlo.Splitting (default: the scene's choice by "
-                        "montecarlo.estimators.choose)")
+                   help="short for --variance splitting (--no-split: --variance none)")
     e.add_argument("--absorption", choices=("implicit", "analog"), default=None, help="default analog (measured fastest, bench_tracer.py --estimators)")
     e.add_argument("--boundary", choices=("split", "stochastic"), default=None, help="default stochastic (measured fastest)")
     e.add_argument("--max-events", type=int, default=None, help="scatterings per photon before cut-off (1e6)")
@@ -130,6 +132,22 @@ def tallies_from_args(args, choice: dict):
     return TallySpec(orders=args.orders, **kw)
 
 
+def variance_from_args(args, choice: dict):
+    """The ``variance=`` of ``--variance`` / ``--split``; ``choice`` is the scene's default."""
+    from . import variance
+
+    if args.variance is not None and args.split is not None:
+        raise ValueError("--split goes without --variance (it is short for --variance splitting)")
+    if args.split is not None:
+        return variance.parse("splitting" if args.split else "none")
+    if args.variance is None:
+        return variance.parse(choice["variance"])
+    allowed = ["none"] + variance.names()
+    if args.variance not in allowed:
+        raise ValueError(f"--variance must be one of {', '.join(allowed)}; got {args.variance!r}")
+    return variance.parse(args.variance)
+
+
 def target_from_args(args):
     """The :class:`montecarlo.Target` of ``--target-error/--floor/--time-limit``, or None."""
     from .precision import Target
@@ -156,7 +174,7 @@ def run_trace(args, out=None) -> int:
     grid = parse_range(args.grid, "--grid")
     choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])))
     spec = tallies_from_args(args, choice)
-    split = choice["splitting"] if args.split is None else args.split
+    var = variance_from_args(args, choice)
     opt = {k: getattr(args, k) for k in ("absorption", "boundary", "max_events", "batches") if getattr(args, k) is not None}
     opt = {k: opt.get(k, DEFAULTS[k]) for k in ("absorption", "boundary", "max_events", "batches")}
     if not str(args.output):
@@ -165,7 +183,7 @@ def run_trace(args, out=None) -> int:
 
     with scheduler(args.scheduler) as client:
         res = simulate(medium, args.theta_i, args.photons, args.seed, tallies=spec, threads=args.threads,
-                       progress=not args.quiet, splitting=True if split else None, target=target, client=client,
+                       progress=not args.quiet, variance=var, target=target, client=client,
                        **opt)
     path = res.save(args.output)
     out.write(res.target_line())

@@ -1,4 +1,4 @@
-"""The estimator a scene needs: the plane-of-incidence tally and lateral splitting, by rule.
+"""The estimator a scene needs: the plane-of-incidence tally and the variance reduction, by rule.
 
 :func:`choose` is what ``bssrdf-ref trace`` and the scene catalogue use when no estimator is
 asked for. The rule comes from the figures of merit measured on a grid of catalogue scenes by
@@ -19,7 +19,7 @@ PER_BIN_BEYOND_MFP = 24.0
 
 
 def choose(medium: Medium, theta_i: float, r_max: float | None = None) -> dict:
-    """``{"plane_estimator", "nee_method", "splitting", "reason"}`` for a scene whose counted bins
+    """``{"plane_estimator", "nee_method", "variance", "reason"}`` for a scene whose counted bins
     reach ``r_max`` (the medium's length unit; None: not known) from the entry point.
 
     Next-event estimation on the plane bins with lateral splitting (weight windows) for every
@@ -30,10 +30,12 @@ def choose(medium: Medium, theta_i: float, r_max: float | None = None) -> dict:
     index-mismatched scenes included. Past :data:`PER_BIN_BEYOND_MFP` mean free paths the
     mixture's one point per vertex lands in the far bins too rarely, and the per-bin method,
     which evaluates every bin in reach, is ahead (benchmarks/bench_time_to_accuracy.py).
+    ``variance`` is the name of the technique of :mod:`montecarlo.variance` (``simulate(...,
+    variance=...)``).
     """
     far = r_max is not None and r_max / medium.mean_free_path > PER_BIN_BEYOND_MFP
     method = "per-bin" if far else "mixture"
     why = (f"per-bin next-event with lateral splitting: bins beyond {PER_BIN_BEYOND_MFP:g} mean free paths"
            if far else "next-event mixture with lateral splitting: fastest to the target in 8 of 14 measured "
                        "scenes, within 2x in 12 (benchmarks/estimators.md)")
-    return {"plane_estimator": "nee", "nee_method": method, "splitting": True, "reason": why}
+    return {"plane_estimator": "nee", "nee_method": method, "variance": "splitting", "reason": why}

@@ -20,9 +20,9 @@ Weights
   else it ends. Unbiased. The killed weight counts as absorbed and a survivor's extra weight
   (m - 1)w is subtracted from the absorbed tally (a mean-zero correction, also kept alone as
   ``roulette``), so that per photon escaped + absorbed + cut off = T12 exactly.
-* **Lateral splitting** (optional weight windows, see :func:`trace_batch`): copies of a photon
-  that moves to where it matters more (away from the entry point, towards y = 0), roulette for
-  one that moves the other way; weight is conserved in expectation and booked like roulette.
+* **Weight windows** (optional, :mod:`montecarlo.variance`; see :func:`_trace`): copies of a
+  photon that moves to where it matters more, roulette for one that moves the other way; weight
+  is conserved in expectation and booked like roulette.
 * **Event cap.** A photon that has scattered ``max_events`` times is stopped at its next
   collision and its weight is booked as ``cut_off``.
 
@@ -40,37 +40,14 @@ import numpy as np
 from numba import njit, prange
 
 
-def _drop_stale_numba_cache() -> None:
-    """numba's on-disk cache checks only the file of the cached function, but ``trace_chunk`` inlines
-    code from tallies.py, phase.py and rng.py: when any of the four sources changes, drop the package's
-    cache so nothing stale is loaded."""
-    here = Path(__file__).resolve().parent
-    sources = ("rng.py", "phase.py", "tallies.py", "kernel.py")
-    digest = hashlib.sha256(b"".join((here / f).read_bytes() for f in sources)).hexdigest()
-    cache = here / "__pycache__"
-    stamp = cache / "montecarlo-kernel.deps"
-    try:
-        if stamp.read_text() == digest:
-            return
-    except OSError:
-        pass
-    try:
-        for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
-            f.unlink(missing_ok=True)
-        cache.mkdir(exist_ok=True)
-        stamp.write_text(digest)
-    except OSError:  # read-only install: numba then caches elsewhere or not at all
-        pass
-
-
-_drop_stale_numba_cache()
-
 from .rng import uniform, uniform_open
 from .phase import spin
 from .tallies import NEE_MIXTURE, TG_NCLS, TG_NEE_METHOD, TG_NEE_NX, fresnel_unpolarized, nee_geometry, nee_per_bin, \
     nee_point, score_exit
+from .variance.hooks import collision_window
+from .variance.windows import V_CELLS, V_HEADER, V_KIND, V_MAX_SPLIT, V_STACK, V_SURVIVAL, apply_window
 
-__all__ = ["trace_batch", "trace_chunk", "launch_parameters", "P_SIZE", "D_NAMES"]
+__all__ = ["trace_batch", "trace_chunk", "launch_parameters", "kernel_modules", "P_SIZE", "D_NAMES"]
 
 # parameter vector indices
 P_SIGMA_T, P_ALBEDO, P_G, P_ETA, P_UX0, P_UZ0, P_W0, P_WMIN, P_RR_M, P_MAX_EVENTS, P_IMPLICIT, P_SPLIT = range(12)
@@ -82,10 +59,6 @@ D_ESCAPED, D_ABSORBED, D_CUT_OFF, D_SPECULAR, D_ROULETTE, D_SCATTERINGS, D_BOUND
 D_NAMES = ("escaped", "absorbed", "cut_off", "specular", "roulette", "scatterings", "boundary_hits", "photons",
            "photons_cut", "max_scatterings", "tracks")
 D_SIZE = 11
-
-#: waiting copies per photon (lateral splitting)
-STACK_SIZE = 4096
-
 
 def launch_parameters(medium, theta_i: float, *, absorption: str, boundary: str, w_min: float,
                       roulette_survival: float, max_events: int) -> np.ndarray:
@@ -118,30 +91,6 @@ def launch_parameters(medium, theta_i: float, *, absorption: str, boundary: str,
 def hop_length(sigma_t, rng):
     """Free path: exponential with mean 1/sigma_t."""
     return -math.log(uniform_open(rng)) / sigma_t
-
-
-# weight-window parameter vector (see montecarlo.simulate.Splitting)
-W_ON, W_KAPPA, W_POWER, W_RHO0, W_RHOMAX, W_PLANE, W_MAXLEVEL = range(7)
-W_SIZE = 7
-_INV_LN2 = 1.0 / math.log(2.0)
-
-
-@njit(cache=True, inline="always")
-def window_level(x, y, wp):
-    """Weight-window level floor(log2 I(x, y)), clamped to [-max_level, max_level], with
-
-    log I = kappa (rho_c - rho0) + power ln(rho_c / rho0)  (0 for rho_c <= rho0)  - plane |y|,
-    rho_c = min(sqrt(x² + y²), rho_max).
-    """
-    rc = min(math.sqrt(x * x + y * y), wp[W_RHOMAX])
-    l2 = 0.0
-    if rc > wp[W_RHO0]:
-        l2 = wp[W_KAPPA] * (rc - wp[W_RHO0])
-        if wp[W_POWER] != 0.0:
-            l2 += wp[W_POWER] * math.log(rc / wp[W_RHO0])
-    l2 -= wp[W_PLANE] * abs(y)
-    top = wp[W_MAXLEVEL]
-    return int(math.floor(max(-top, min(top, l2 * _INV_LN2))))
 
 
 @njit(cache=True, nogil=True)
@@ -194,15 +143,14 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     photons it has finished to ``ctl[1 + slot]`` every 64 photons (progress). ``diag`` counts the
     photons actually traced, so a stopped batch is a smaller batch, not a biased one.
 
-    Lateral splitting (weight windows; on when ``wp[W_ON]`` is set): the importance I(x, y) of
-    :func:`window_level` defines levels j = floor(log2 I) with target weight W_j = T12 2^-j. At
-    each collision (after absorption), a photon of weight w > 2 W_j is split into
-    k = floor(w / W_j) copies (at most 64) of weight w / k, which scatter independently; one
-    with w < W_j / 2 survives Russian roulette with probability w / W_j and weight W_j (this
-    replaces the w_min roulette). Unbiased; it keeps the number of
-    tracks that reach the far field up, where the tallies need them, and with implicit capture
-    it also stops light photons from being split. Copies wait on a stack; when the stack is full
-    the photon simply does not split (still unbiased).
+    Weight windows (on when the window vector ``wp`` has a mesh kind,
+    :mod:`montecarlo.variance.windows`): at each collision (after absorption and next-event
+    scoring), the hook :func:`montecarlo.variance.hooks.collision_window` finds the photon's
+    cell, and :func:`~montecarlo.variance.windows.apply_window` splits a photon above the cell's
+    upper bound into copies that scatter independently, or plays Russian roulette with one below
+    the lower bound (this replaces the w_min roulette). Bounds are relative to the launch weight
+    T12. Copies wait on a stack of the window's ``max_stack`` rows; a split that would overflow
+    it is not made (still unbiased).
     """
     sigma_t = p[P_SIGMA_T]
     albedo = p[P_ALBEDO]
@@ -220,12 +168,12 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     nee_on = int(tg[TG_NEE_NX]) > 0
     nee_mixture = tg[TG_NEE_METHOD] == NEE_MIXTURE
     nee_geo = nee_geometry(tg)
-    windows = wp[W_ON] != 0.0
-    top = int(wp[W_MAXLEVEL])
-    stack = np.empty((STACK_SIZE, 9))
-    w_target = np.empty(2 * top + 1)  # index level + top
-    for j in range(-top, top + 1):
-        w_target[j + top] = w0 * 0.5 ** j
+    windows = wp[V_KIND] != 0.0
+    n_cells = int(wp[V_CELLS])
+    ww_survival = wp[V_SURVIVAL]
+    ww_max_split = int(wp[V_MAX_SPLIT])
+    stack_size = max(int(wp[V_STACK]), 1)
+    stack = np.empty((stack_size, 8))
 
     escaped = 0.0
     absorbed = 0.0
@@ -253,7 +201,6 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
         uz = p[P_UZ0]
         w = w0
         n = np.int64(0)
-        level = 0
         sp = 0
         while True:  # one track (the photon, then each waiting copy)
             tracks += 1
@@ -311,35 +258,31 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                                 nee[cls, k] += w * val
                         else:
                             nee_per_bin(x, y, z, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng_t)
-                    # ---- weight window: split a heavy photon, roulette a light one
+                    # ---- weight window (hook "collision"): split a heavy photon, roulette a light one
                     if windows:
-                        level = window_level(x, y, wp)
-                        wt = w_target[level + top]
-                        if w > 2.0 * wt:
-                            ncopy = min(int(w / wt), 64)
-                            if sp + ncopy - 1 <= STACK_SIZE:
-                                w /= ncopy
-                                for _c in range(ncopy - 1):
-                                    cx, cy, cz = spin(ux, uy, uz, g, rng)
-                                    stack[sp, 0] = x
-                                    stack[sp, 1] = y
-                                    stack[sp, 2] = z
-                                    stack[sp, 3] = cx
-                                    stack[sp, 4] = cy
-                                    stack[sp, 5] = cz
-                                    stack[sp, 6] = w
-                                    stack[sp, 7] = n
-                                    stack[sp, 8] = level
-                                    sp += 1
-                        elif w < 0.5 * wt:
-                            if uniform(rng) * wt < w:
-                                absorbed -= wt - w
-                                roulette -= wt - w
-                                w = wt
-                            else:
-                                absorbed += w
-                                roulette += w
-                                break
+                        cell = collision_window(x, y, z, ux, uy, uz, wp)
+                        lower = w0 * wp[V_HEADER + cell]
+                        upper = w0 * wp[V_HEADER + n_cells + cell]
+                        ncopy, w, balance = apply_window(w, lower, upper, lower * ww_survival, ww_max_split,
+                                                         stack_size - sp + 1, rng)
+                        if ncopy == 0:
+                            absorbed += balance
+                            roulette += balance
+                            break
+                        if balance != 0.0:
+                            absorbed += balance
+                            roulette += balance
+                        for _c in range(ncopy - 1):
+                            cx, cy, cz = spin(ux, uy, uz, g, rng)
+                            stack[sp, 0] = x
+                            stack[sp, 1] = y
+                            stack[sp, 2] = z
+                            stack[sp, 3] = cx
+                            stack[sp, 4] = cy
+                            stack[sp, 5] = cz
+                            stack[sp, 6] = w
+                            stack[sp, 7] = n
+                            sp += 1
                     # ---- spin
                     ux, uy, uz = spin(ux, uy, uz, g, rng)
                 # ---- roulette (the weight window does it when on)
@@ -365,7 +308,6 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
             uz = stack[sp, 5]
             w = stack[sp, 6]
             n = np.int64(stack[sp, 7])
-            level = int(stack[sp, 8])
 
     diag[D_ESCAPED] += escaped
     diag[D_ABSORBED] += absorbed
@@ -385,9 +327,69 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
 def trace_chunk(p, tg, wp, states, n_photons, diag, tot, mp, rad, strip, sec, nee, dirh, ctl):
     """Run the batches of one chunk in parallel; batch ``b`` writes only row ``b`` of each array.
 
-    ``states[b, :4]`` / ``states[b, 4:]`` are the transport and tally streams (advanced in place);
+    ``wp`` is the window vector of :mod:`montecarlo.variance.windows`. ``states[b, :4]`` / ``states[b, 4:]`` are the transport and tally streams (advanced in place);
     ``ctl`` is the run control of :func:`trace_batch` (length 1 + number of batches).
     """
     for b in prange(states.shape[0]):
         trace_batch(p, tg, wp, states[b, 0:4], states[b, 4:8], n_photons[b], diag[b], tot[b], mp[b], rad[b],
                     strip[b], sec[b], nee[b], dirh[b], ctl, b)
+
+
+# ---- the sources compiled into the kernel --------------------------------------------------------
+def kernel_modules() -> list:
+    """Every module whose numba code the kernel compiles in, sorted by name: this module, the
+    variance techniques of the registry (:func:`montecarlo.variance.kernel_modules`), and, found
+    by following their njit functions' globals, every module those call into (rng, phase,
+    tallies, ...). The kernel hash and the numba cache check are taken over these files."""
+    import sys
+
+    from . import variance
+
+    seen: dict = {}
+    todo = [sys.modules[__name__], *variance.kernel_modules()]
+    while todo:
+        mod = todo.pop()
+        if mod.__name__ in seen:
+            continue
+        seen[mod.__name__] = mod
+        for v in list(vars(mod).values()):
+            f = getattr(v, "py_func", None)  # a numba dispatcher
+            owner = sys.modules.get(getattr(f, "__module__", None) or "")
+            if owner is not None and owner.__name__ not in seen:
+                todo.append(owner)
+    return [seen[k] for k in sorted(seen)]
+
+
+def sources_digest() -> str:
+    """SHA-256 (hex) of the sources of :func:`kernel_modules`, in name order."""
+    h = hashlib.sha256()
+    for mod in kernel_modules():
+        h.update(mod.__name__.encode() + b"\0")
+        h.update(Path(mod.__file__).read_bytes())
+    return h.hexdigest()
+
+
+def _drop_stale_numba_cache() -> None:
+    """numba's on-disk cache checks only the file of the cached function, but ``trace_chunk`` inlines
+    code from every module of :func:`kernel_modules`: when any of them changes, drop the cached
+    kernels of all their directories so nothing stale is loaded. Runs at import, before anything
+    is compiled (numba reads its cache at the first call, not at decoration)."""
+    digest = sources_digest()
+    dirs = sorted({Path(m.__file__).resolve().parent / "__pycache__" for m in kernel_modules()})
+    stamp = Path(__file__).resolve().parent / "__pycache__" / "montecarlo-kernel.deps"
+    try:
+        if stamp.read_text() == digest:
+            return
+    except OSError:
+        pass
+    try:
+        for cache in dirs:
+            for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+                f.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # read-only install: numba then caches elsewhere or not at all
+        pass
+
+
+_drop_stale_numba_cache()

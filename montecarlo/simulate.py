@@ -27,7 +27,6 @@ The other choices remain available and agree within their errors
 
 from __future__ import annotations
 
-import hashlib
 import math
 import signal
 import sys
@@ -35,7 +34,6 @@ import threading
 import time
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -44,7 +42,7 @@ import bssrdf_ref
 from bssrdf_ref.medium import Medium
 from bssrdf_ref.validation import check_theta_i
 
-from . import kernel, tallies as _tallies
+from . import kernel, variance as _variance
 from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, D_N_CUT, D_PHOTONS, D_ROULETTE, \
     D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, launch_parameters
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
@@ -53,8 +51,8 @@ from .result import ENERGY_NAMES, Result
 from .rng import batch_states
 from .tallies import TallySpec
 
-__all__ = ["simulate", "Splitting", "CutoffWarning", "trace_batches", "window_parameters", "kernel_hash", "DEFAULTS",
-           "FIRST_ROUND_PER_BATCH"]
+__all__ = ["simulate", "RunPlan", "plan_run", "FixedBudget", "TargetRule", "CutoffWarning", "trace_batches",
+           "kernel_hash", "DEFAULTS", "FIRST_ROUND_PER_BATCH"]
 
 #: estimator options and their defaults
 DEFAULTS = {
@@ -73,109 +71,13 @@ _ENERGY_INDEX = {"escaped": D_ESCAPED, "absorbed": D_ABSORBED, "cut_off": D_CUT_
                  "roulette": D_ROULETTE}
 
 
-@dataclass(frozen=True)
-class Splitting:
-    """Lateral splitting (weight windows) for far-field tallies; see :func:`montecarlo.kernel.trace_batch`.
-
-    The importance of a photon at lateral position (x, y), rho = sqrt(x² + y²), is
-
-        ln I = kappa (rho_c - rho0) + power ln(rho_c / rho0)   (0 for rho_c <= rho0)
-               - plane |y|,                                    rho_c = min(rho, rho_max),
-
-    and the levels floor(log2 I) (clamped to +-``max_level``) set the target weights: moving up a
-    level doubles the tracks and halves their weight, moving down is Russian roulette. It
-    changes only the variance, never the expected values (tests/montecarlo/test_estimators.py).
-
-    Defaults (``None``): rho0 = one transport mean free path 1/sigma_t'; rho_max = the largest
-    |x|, r of the run's spatial tallies; kappa = sigma_tr + ln(rho_max / rho0) / rho_max, i.e.
-    the diffusion decay rate sigma_tr (at least 0.05 sigma_t') plus a gain of rho_max / rho0
-    over the tallied range, which makes up for the power-law part of Rd's fall-off; plane =
-    kappa when the run has a plane-of-incidence tally (the importance then also falls away from
-    y = 0, where that tally cannot use a photon), else 0. With a radial tally beside the plane
-    one the window serves the plane tally, the one a target counts (:func:`target_tallies`):
-    sigma_s = 1, sigma_a = 0.01, normal incidence, plane and radial tallies, 1e6 photons, the
-    worst plane bin's FOM was 1.7-2.5x and the median's 2.4-2.9x that of plane = 0 (its radial
-    annuli far out get fewer tracks).
-    Measured for sigma_s = 1, sigma_a = 0.01, theta_i = 45, bins to |x| = 16: ~3 tracks per
-    photon, and 1% in every NEE bin ~20x sooner than without splitting
-    (benchmarks/bench_tracer.py --study).
-
-    Why power = 0: with I ~ 1/Rd(rho) (power 2) the density of tracks *inside* the medium grows
-    like rho (the fluence falls more slowly than the surface exitance) and the work explodes
-    (measured: > 1e4 tracks per photon out to rho = 16 at alpha = 0.99). With I = exp(sigma_tr rho)
-    the tracks per photon stay at a few, and the relative error of a far bin grows slowly instead
-    of exponentially (benchmarks/bench_tracer.py --study).
-    """
-
-    kappa: float | None = None
-    power: float = 0.0
-    rho0: float | None = None
-    rho_max: float | None = None
-    plane: float | None = None
-    max_level: int = 30
-
-    def resolve(self, medium: Medium, tallies: TallySpec) -> dict:
-        mfp = medium.mean_free_path
-        rho0 = mfp if self.rho0 is None else float(self.rho0)
-        if self.rho_max is None:
-            ext = [0.0]
-            for name in ("plane_strip", "plane_sector", "plane_nee"):
-                t = getattr(tallies, name)
-                if t is not None:
-                    ext.append(max(abs(t.x.start), abs(t.x.stop)))
-            if tallies.radial is not None:
-                ext.append(tallies.radial.r.stop)
-            if tallies.map2d is not None:
-                m = tallies.map2d
-                ext.append(math.hypot(max(abs(m.x.start), abs(m.x.stop)), max(abs(m.y.start), abs(m.y.stop))))
-            rho_max = max(ext)
-        else:
-            rho_max = float(self.rho_max)
-        if self.kappa is None:
-            kappa = max(medium.sigma_tr, 0.05 / mfp)
-            if rho_max > rho0:
-                kappa += math.log(rho_max / rho0) / rho_max
-        else:
-            kappa = float(self.kappa)
-        if self.plane is None:
-            has_plane = any(getattr(tallies, n) is not None for n in ("plane_strip", "plane_sector", "plane_nee"))
-            plane = kappa if has_plane else 0.0
-        else:
-            plane = float(self.plane)
-        for name, v in (("kappa", kappa), ("power", self.power), ("rho0", rho0), ("rho_max", rho_max),
-                        ("plane", plane)):
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"splitting {name} must be finite and >= 0; got {v}")
-        if rho0 <= 0:
-            raise ValueError(f"splitting rho0 must be > 0; got {rho0}")
-        return {"kappa": kappa, "power": float(self.power), "rho0": rho0, "rho_max": rho_max, "plane": plane,
-                "max_level": _check_int("splitting max_level", self.max_level, 0, 60)}
-
-
-def window_parameters(opts: dict | None) -> np.ndarray:
-    """The kernel's weight-window vector (``montecarlo.kernel.W_*``); all zero when splitting is off."""
-    wp = np.zeros(kernel.W_SIZE)
-    if opts:
-        wp[kernel.W_ON] = 1.0
-        wp[kernel.W_KAPPA] = opts["kappa"]
-        wp[kernel.W_POWER] = opts["power"]
-        wp[kernel.W_RHO0] = opts["rho0"]
-        wp[kernel.W_RHOMAX] = opts["rho_max"]
-        wp[kernel.W_PLANE] = opts["plane"]
-        wp[kernel.W_MAXLEVEL] = opts["max_level"]
-    return wp
-
-
 class CutoffWarning(UserWarning):
     """The event cap cut off a weight that is not negligible (> 1e-4 or > the total's standard error)."""
 
 
 def kernel_hash() -> str:
-    """First 16 hex digits of the SHA-256 of the tracer's kernel sources (rng, phase, tallies, kernel)."""
-    h = hashlib.sha256()
-    for mod in (sys.modules[__package__ + ".rng"], sys.modules[__package__ + ".phase"], _tallies, kernel):
-        h.update(Path(mod.__file__).read_bytes())
-    return h.hexdigest()[:16]
+    """First 16 hex digits of the SHA-256 of the tracer's kernel sources (:func:`montecarlo.kernel.kernel_modules`)."""
+    return kernel.sources_digest()[:16]
 
 
 def _check_int(name, v, lo, hi=None):
@@ -188,8 +90,39 @@ def _check_int(name, v, lo, hi=None):
     return v
 
 
-def _options(absorption, boundary, batches, max_events, w_min, roulette_survival, photons, splitting, medium,
-             tallies) -> dict:
+# ---- the run plan: every input validated, the kernel's vectors packed -----------------------------
+@dataclass(frozen=True)
+class RunPlan:
+    """A validated run: what :func:`simulate` traces, before anything is traced.
+
+    ``photons`` is the fixed budget (or a target run's first round); ``options`` is what the run
+    records (estimators, event cap, batches, ``variance`` record, target); ``p``, ``tg``, ``wp``
+    are the kernel's launch, tally-geometry and window vectors.
+    """
+
+    medium: Medium
+    theta_i: float
+    photons: int
+    seed: int
+    tallies: TallySpec
+    threads: int
+    target: Target | None
+    options: dict
+    p: np.ndarray
+    tg: np.ndarray
+    wp: np.ndarray
+
+    @property
+    def batches(self) -> int:
+        return self.options["batches"]
+
+    @property
+    def names(self) -> list[str]:
+        """The tallies of the run, ``total`` first."""
+        return ["total"] + self.tallies.active()
+
+
+def _estimator_options(absorption, boundary, batches, max_events, w_min, roulette_survival, photons) -> dict:
     if absorption not in ("implicit", "analog"):
         raise ValueError(f"absorption must be 'implicit' or 'analog'; got {absorption!r}")
     if boundary not in ("split", "stochastic"):
@@ -204,18 +137,117 @@ def _options(absorption, boundary, batches, max_events, w_min, roulette_survival
     rs = float(roulette_survival)
     if not (math.isfinite(rs) and 0.0 < rs < 1.0):
         raise ValueError(f"roulette_survival must be in (0, 1); got {rs}")
-    if splitting is True:
-        splitting = Splitting()
-    if splitting in (None, False):
-        sp = None
-    elif isinstance(splitting, Splitting):
-        sp = splitting.resolve(medium, tallies)
-    else:
-        raise ValueError(f"splitting must be None, True or a Splitting; got {splitting!r}")
     return {"absorption": absorption, "boundary": boundary, "batches": batches, "max_events": max_events,
-            "w_min": w_min, "roulette_survival": rs, "splitting": sp}
+            "w_min": w_min, "roulette_survival": rs}
 
 
+def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tallies: TallySpec | None = None,
+             threads: int | None = None, *, batches: int = DEFAULTS["batches"],
+             absorption: str = DEFAULTS["absorption"], boundary: str = DEFAULTS["boundary"],
+             max_events: int = DEFAULTS["max_events"], w_min: float = DEFAULTS["w_min"],
+             roulette_survival: float = DEFAULTS["roulette_survival"], variance=None,
+             target: Target | None = None) -> RunPlan:
+    """Validate the inputs of :func:`simulate` (same parameters) into a :class:`RunPlan`;
+    ``ValueError`` naming the first bad one."""
+    if not isinstance(medium, Medium):
+        raise ValueError(f"medium must be a bssrdf_ref.Medium; got {type(medium).__name__}")
+    theta_i = check_theta_i(theta_i)
+    if target is not None and not isinstance(target, Target):
+        raise ValueError(f"target must be a montecarlo.Target or None; got {type(target).__name__}")
+    if photons is None:
+        if target is None:
+            raise ValueError("photons must be an integer >= batches (it may be left out only with a target)")
+        photons = FIRST_ROUND_PER_BATCH * _check_int("batches", batches, 32)
+    photons = _check_int("photons", photons, 1)
+    seed = _check_int("seed", seed, 0)
+    tallies = TallySpec.default() if tallies is None else tallies
+    if not isinstance(tallies, TallySpec):
+        raise ValueError(f"tallies must be a TallySpec; got {type(tallies).__name__}")
+    if target is not None and not any(t in SPATIAL for t in tallies.active()):
+        raise ValueError("a target needs a spatial tally (plane_nee, plane_strip, plane_sector, radial or map2d); "
+                         f"this run tallies {', '.join(tallies.active()) or 'only the total'}")
+    opts = _estimator_options(absorption, boundary, batches, max_events, w_min, roulette_survival, photons)
+    opts["variance"], wp = _variance.prepare(variance, medium, tallies)
+    if target is not None:
+        opts["target"] = target.inputs()
+    n_threads_max = numba.config.NUMBA_NUM_THREADS
+    threads = n_threads_max if threads is None else _check_int("threads", threads, 1, n_threads_max)
+    p = launch_parameters(medium, theta_i, absorption=opts["absorption"], boundary=opts["boundary"],
+                          w_min=opts["w_min"], roulette_survival=opts["roulette_survival"],
+                          max_events=opts["max_events"])
+    return RunPlan(medium=medium, theta_i=theta_i, photons=photons, seed=seed, tallies=tallies, threads=threads,
+                   target=target, options=opts, p=p, tg=tallies.geometry(), wp=wp)
+
+
+# ---- stop rules ---------------------------------------------------------------------------------
+class FixedBudget:
+    """Stop rule of a run of fixed photons: one round of ``photons``."""
+
+    time_limit = None
+
+    def __init__(self, photons: int):
+        self.photons = photons
+
+    def observe(self, plan: RunPlan, sums: dict, n_b: np.ndarray) -> None:
+        """Nothing to look at: the budget does not depend on the tallies."""
+
+    def decide(self, done: int) -> tuple[str | None, int]:
+        """(why the run stops or None, photons of the next round)."""
+        return "budget", 0
+
+    def postfix(self) -> str | None:
+        return None
+
+    def stats(self, stopped_by) -> dict | None:
+        return None
+
+
+class TargetRule:
+    """Stop rule of a target run (:mod:`montecarlo.precision`): after each whole round, stop when
+    the target is met or the photon cap is reached, else size the next round from the error
+    reached; its time limit is served by the round loop with Ctrl-C."""
+
+    def __init__(self, target: Target):
+        self.target = target
+        self.time_limit = target.time_limit
+        self.status = None
+
+    def observe(self, plan: RunPlan, sums: dict, n_b: np.ndarray) -> None:
+        self.status = target_status(self.target, plan.tallies, _target_values(plan, sums, n_b))
+
+    def decide(self, done: int) -> tuple[str | None, int]:
+        if self.status.is_met(self.target):
+            return "target", 0
+        n = next_round(done, self.status.reached, self.target)
+        return ("max_photons", 0) if n < 1 else (None, n)
+
+    def postfix(self) -> str | None:
+        s = self.status
+        return f"worst {s.reached:.2%} ({s.flagged} flagged) -> target {self.target.error:.2%}"
+
+    def stats(self, stopped_by) -> dict:
+        """``stats["target"]``: the error reached, whether it was met, and what stopped the run."""
+        def finite(v):
+            return v if math.isfinite(v) else None
+
+        s, t = self.status, self.target
+        return {**t.inputs(), "time_limit": t.time_limit, "error_reached": finite(s.reached),
+                "error_unflagged": finite(s.unflagged), "bins_counted": s.counted, "bins_met": s.met,
+                "bins_flagged": s.flagged, "met": s.is_met(t), "stopped_by": stopped_by}
+
+
+def _target_values(plan: RunPlan, sums, n_b):
+    """(value, stderr, heavy-tail flag) of the ``all`` view of each tally a target counts."""
+    areas = plan.tallies.areas()
+    out = {}
+    for t in target_tallies(plan.names):
+        s = sums[t].sum(axis=1)  # all orders
+        m, se = batch_means(s, n_b)
+        out[t] = (m / areas[t], se / areas[t], heavy_tail(s, n_b)[2])
+    return out
+
+
+# ---- the round loop -----------------------------------------------------------------------------
 class _Interrupt:
     """SIGINT -> a flag (main thread only); restores the old handler. A second Ctrl-C aborts."""
 
@@ -246,6 +278,9 @@ class _LocalRound:
 
     def __init__(self, threads: int):
         self.threads = threads
+
+    def describe(self) -> dict:
+        return {"threads": self.threads}
 
     def run(self, p, tg, wp, states, n_photons, shapes, should_stop, on_progress):
         ctl = np.zeros(1 + len(states), dtype=np.int64)
@@ -278,6 +313,47 @@ class _LocalRound:
         return out["result"]
 
 
+class _Progress:
+    """A tqdm bar on stderr (photons; a stop rule's postfix) when ``show`` and stderr is a terminal."""
+
+    def __init__(self, show: bool, total: int):
+        self.bar = None
+        self.before = 0  # photons of the finished rounds
+        if show and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="photon", unit_scale=True, desc="trace", leave=False)
+
+    def photons(self, n: int) -> None:
+        if self.bar is not None:
+            self.bar.update(self.before + n - self.bar.n)
+
+    def round_done(self, photons: int, postfix: str | None) -> None:
+        self.before += photons
+        if self.bar is not None and postfix is not None:
+            self.bar.set_postfix_str(postfix, refresh=True)
+
+    def next_round(self, photons: int) -> None:
+        if self.bar is not None:
+            self.bar.total = self.before + photons
+            self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+@dataclass
+class _Rounds:
+    """What the round loop leaves: per-batch sums over all rounds, diagnostics, photons per round."""
+
+    sums: dict
+    diag: np.ndarray
+    rounds: list
+    stopped_by: str | None
+    runtime: float
+
+
 def _split(photons: int, batches: int) -> np.ndarray:
     """Photons per batch: nearly equal, the first ``photons % batches`` get one more."""
     n_b = np.full(batches, photons // batches, dtype=np.int64)
@@ -285,23 +361,124 @@ def _split(photons: int, batches: int) -> np.ndarray:
     return n_b
 
 
-def _target_values(names, sums, n_b, areas):
-    """(value, stderr, heavy-tail flag) of the ``all`` view of each tally a target counts."""
-    out = {}
-    for t in target_tallies(names):
-        s = sums[t].sum(axis=1)  # all orders
-        m, se = batch_means(s, n_b)
-        out[t] = (m / areas[t], se / areas[t], heavy_tail(s, n_b)[2])
-    return out
+def run_rounds(plan: RunPlan, runner, rule, progress: _Progress, after_round=()) -> _Rounds:
+    """Trace rounds until ``rule`` stops the run, Ctrl-C, or the rule's time limit.
+
+    Round k's batches run on ``runner`` with the streams of :func:`montecarlo.rng.batch_states`
+    (seed, b, k), and their sums are added to each batch's running sums in round order, so the
+    same seed gives the same sums at any thread or worker count. After each whole round the rule
+    sees the sums (``observe``), then every ``after_round(k, sums, diag)`` hook runs; Ctrl-C and
+    the time limit are checked next (one place for every rule), then the rule decides.
+    """
+    B = plan.batches
+    shapes = plan.tallies.shapes()
+    sums = _new_raw(B, {t: shapes[t] for t in plan.names})  # per batch, per order class, over all rounds
+    diag = np.zeros((B, D_SIZE))
+    rounds: list[int] = []
+    stopped_by = None
+    n_round = plan.photons
+    t0 = time.perf_counter()
+    with _Interrupt() as intr:
+        def should_stop():
+            return intr.hit or (rule.time_limit is not None and time.perf_counter() - t0 >= rule.time_limit)
+
+        while True:
+            states = batch_states(plan.seed, B, len(rounds))
+            d, raw = runner.run(plan.p, plan.tg, plan.wp, states, _split(n_round, B), shapes, should_stop,
+                                progress.photons)
+            for t in plan.names:  # per batch, in round order: the same sums at any thread count
+                sums[t] += raw[t]
+            diag += d
+            rounds.append(int(d[:, D_PHOTONS].sum()))
+            rule.observe(plan, sums, diag[:, D_PHOTONS])
+            progress.round_done(rounds[-1], rule.postfix())
+            for hook in after_round:
+                hook(len(rounds) - 1, sums, diag)
+            if intr.hit:
+                stopped_by = "interrupt"
+                break
+            if should_stop():  # a round cut short: the rule's stats still say where it got
+                stopped_by = "time_limit"
+                break
+            stopped_by, n_round = rule.decide(int(sum(rounds)))
+            if stopped_by is not None:
+                break
+            progress.next_round(n_round)
+    return _Rounds(sums, diag, rounds, stopped_by, time.perf_counter() - t0)
+
+
+# ---- the reduction ------------------------------------------------------------------------------
+def reduce_rounds(plan: RunPlan, done: _Rounds) -> dict:
+    """The run's arrays from the per-batch sums: per tally and order view the batch-means value
+    and standard error (per unit area), the heavy-tail diagnostic of the spatial bins, the energy
+    balance and the bin edges."""
+    tallies = plan.tallies
+    n_b = done.diag[:, D_PHOTONS]
+    W = tallies.view_weights()
+    views = tallies.views()
+    areas = tallies.areas()
+    arrays: dict[str, np.ndarray] = {}
+    for t in plan.names:
+        by_view = np.einsum("vc,bc...->bv...", W, done.sums[t])
+        for j, v in enumerate(views):
+            val, se = batch_means(by_view[:, j], n_b)
+            arrays[f"{t}/{v}"] = np.asarray(val / areas[t], dtype=np.float64)
+            arrays[f"{t}/{v}/stderr"] = np.asarray(se / areas[t], dtype=np.float64)
+            if t in SPATIAL:
+                share, _, flag = heavy_tail(by_view[:, j], n_b)
+                arrays[f"{t}/{v}/max_share"] = np.asarray(share, dtype=np.float64)
+                arrays[f"{t}/{v}/heavy_tail"] = np.asarray(flag, dtype=bool)
+    for e in ENERGY_NAMES:
+        val, se = batch_means(done.diag[:, _ENERGY_INDEX[e]], n_b)
+        arrays[f"energy/{e}"] = np.asarray(val, dtype=np.float64)
+        arrays[f"energy/{e}/stderr"] = np.asarray(se, dtype=np.float64)
+    _edges(tallies, arrays)
+    return arrays
+
+
+def _stats(plan: RunPlan, runner, rule, done: _Rounds, arrays: dict) -> dict:
+    diag, runtime = done.diag, done.runtime
+    n_b = diag[:, D_PHOTONS]
+    n_done = int(n_b.sum())
+    stats = {
+        "runtime_s": runtime,
+        "threads": plan.threads,
+        "ran_on": runner.describe(),
+        "batches_done": int(np.sum(n_b > 0)),
+        "photons_per_batch": [int(v) for v in n_b],
+        "rounds": done.rounds,
+        "scatterings": int(diag[:, D_SCATTERINGS].sum()),
+        "boundary_hits": int(diag[:, D_BOUNDARY].sum()),
+        "photons_cut": int(diag[:, D_N_CUT].sum()),
+        "max_scatterings": int(diag[:, D_MAX_EVENTS].max()),
+        "tracks": int(diag[:, D_TRACKS].sum()),
+        "photons_per_s": n_done / runtime if runtime > 0 else 0.0,
+        "events_per_s": float(diag[:, D_SCATTERINGS].sum()) / runtime if runtime > 0 else 0.0,
+    }
+    target = rule.stats(done.stopped_by)
+    if target is not None:
+        stats["target"] = target
+
+    def num(key):  # JSON-safe: a missing standard error (1 finished batch) is null
+        v = float(arrays[key])
+        return v if math.isfinite(v) else None
+
+    stats["energy"] = {e: [num(f"energy/{e}"), num(f"energy/{e}/stderr")] for e in ENERGY_NAMES}
+    stats["total"] = [num("total/all"), num("total/all/stderr")]
+    return stats
 
 
 def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tallies: TallySpec | None = None,
              threads: int | None = None, progress: bool = True, *, batches: int = DEFAULTS["batches"],
              absorption: str = DEFAULTS["absorption"], boundary: str = DEFAULTS["boundary"],
              max_events: int = DEFAULTS["max_events"], w_min: float = DEFAULTS["w_min"],
-             roulette_survival: float = DEFAULTS["roulette_survival"],
-             splitting: "Splitting | bool | None" = None, target: Target | None = None, client=None) -> Result:
+             roulette_survival: float = DEFAULTS["roulette_survival"], variance=None,
+             target: Target | None = None, client=None) -> Result:
     """Trace photons of a pencil beam at ``theta_i`` degrees into a half-space of ``medium``.
+
+    In parts: :func:`plan_run` validates the inputs, :func:`run_rounds` traces rounds until the
+    stop rule (:class:`FixedBudget` or :class:`TargetRule`), Ctrl-C or the time limit ends the
+    run, and :func:`reduce_rounds` turns the per-batch sums into values and errors.
 
     Parameters
     ----------
@@ -323,9 +500,10 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     batches, absorption, boundary, max_events, w_min, roulette_survival
         Batches (>= 32); ``"implicit"`` | ``"analog"``; ``"split"`` | ``"stochastic"``; scatterings
         per photon before it is cut off; Russian-roulette threshold and survival probability.
-    splitting : Splitting, True or None
-        Lateral splitting for far-field tallies (``True``: the default :class:`Splitting`); off by
-        default. Changes variances only.
+    variance : None, str or a technique configuration
+        Variance reduction (:mod:`montecarlo.variance`): None (off, the default), a technique's
+        name (e.g. ``"splitting"``: its defaults) or its configuration (e.g.
+        ``montecarlo.variance.Splitting(kappa=0.3)``). Changes variances only.
     client : distributed.Client, optional
         Run the batches as tasks on this dask cluster (:mod:`montecarlo.distributed`) instead of
         local threads; the numbers are the same.
@@ -355,167 +533,36 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     >>> 0.0 < t < 0.2 and e < 0.01
     True
     """
-    if not isinstance(medium, Medium):
-        raise ValueError(f"medium must be a bssrdf_ref.Medium; got {type(medium).__name__}")
-    theta_i = check_theta_i(theta_i)
-    if target is not None and not isinstance(target, Target):
-        raise ValueError(f"target must be a montecarlo.Target or None; got {type(target).__name__}")
-    if photons is None:
-        if target is None:
-            raise ValueError("photons must be an integer >= batches (it may be left out only with a target)")
-        photons = FIRST_ROUND_PER_BATCH * _check_int("batches", batches, 32)
-    photons = _check_int("photons", photons, 1)
-    seed = _check_int("seed", seed, 0)
-    tallies = TallySpec.default() if tallies is None else tallies
-    if not isinstance(tallies, TallySpec):
-        raise ValueError(f"tallies must be a TallySpec; got {type(tallies).__name__}")
-    if target is not None and not any(t in SPATIAL for t in tallies.active()):
-        raise ValueError("a target needs a spatial tally (plane_nee, plane_strip, plane_sector, radial or map2d); "
-                         f"this run tallies {', '.join(tallies.active()) or 'only the total'}")
-    opts = _options(absorption, boundary, batches, max_events, w_min, roulette_survival, photons, splitting, medium,
-                    tallies)
-    if target is not None:
-        opts["target"] = target.inputs()
-    n_threads_max = numba.config.NUMBA_NUM_THREADS
-    threads = n_threads_max if threads is None else _check_int("threads", threads, 1, n_threads_max)
-
-    p = launch_parameters(medium, theta_i, absorption=opts["absorption"], boundary=opts["boundary"],
-                          w_min=opts["w_min"], roulette_survival=opts["roulette_survival"],
-                          max_events=opts["max_events"])
-    tg = tallies.geometry()
-    wp = window_parameters(opts["splitting"])
-    B = opts["batches"]
-    shapes = tallies.shapes()
-    names = ["total"] + tallies.active()
-    areas = tallies.areas()
-    sums = _new_raw(B, {t: shapes[t] for t in names})  # per batch, per order class, over all rounds
-    diag = np.zeros((B, D_SIZE))
+    plan = plan_run(medium, theta_i, photons, seed, tallies, threads, batches=batches, absorption=absorption,
+                    boundary=boundary, max_events=max_events, w_min=w_min, roulette_survival=roulette_survival,
+                    variance=variance, target=target)
     if client is None:
-        runner = _LocalRound(threads)
+        runner = _LocalRound(plan.threads)
     else:
         from .distributed import DaskRound
 
         runner = DaskRound(client)
-
-    bar = None
-    if progress and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=photons, unit="photon", unit_scale=True, desc="trace", leave=False)
-    t0 = time.perf_counter()
-    rounds: list[int] = []
-    status = None
-    stopped_by = None
-    n_round = photons
-    done_before = 0
-    with _Interrupt() as intr:
-        def should_stop():
-            return intr.hit or (target is not None and target.time_limit is not None
-                                and time.perf_counter() - t0 >= target.time_limit)
-
-        def on_progress(n):
-            if bar is not None:
-                bar.update(done_before + n - bar.n)
-
-        try:
-            while True:
-                states = batch_states(seed, B, len(rounds))
-                d, raw = runner.run(p, tg, wp, states, _split(n_round, B), shapes, should_stop, on_progress)
-                for t in names:  # per batch, in round order: the same sums at any thread count
-                    sums[t] += raw[t]
-                diag += d
-                rounds.append(int(d[:, D_PHOTONS].sum()))
-                done_before += rounds[-1]
-                if target is not None:
-                    status = target_status(target, tallies, _target_values(names, sums, diag[:, D_PHOTONS], areas))
-                    if bar is not None:
-                        bar.set_postfix_str(f"worst {status.reached:.2%} ({status.flagged} flagged) -> target "
-                                            f"{target.error:.2%}", refresh=True)
-                if intr.hit:
-                    stopped_by = "interrupt"
-                    break
-                if should_stop():  # a round cut short: stats["target"]["met"] still says where it got
-                    stopped_by = "time_limit"
-                    break
-                if target is None:
-                    break
-                if status.is_met(target):
-                    stopped_by = "target"
-                    break
-                n_round = next_round(done_before, status.reached, target)
-                if n_round < 1:
-                    stopped_by = "max_photons"
-                    break
-                if bar is not None:
-                    bar.total = done_before + n_round
-                    bar.refresh()
-        finally:
-            if bar is not None:
-                bar.close()
-    runtime = time.perf_counter() - t0
-    n_b = diag[:, D_PHOTONS]
-    n_done = int(n_b.sum())
+    rule = FixedBudget(plan.photons) if target is None else TargetRule(target)
+    bar = _Progress(progress, plan.photons)
+    try:
+        done = run_rounds(plan, runner, rule, bar)
+    finally:
+        bar.close()
+    n_done = int(done.diag[:, D_PHOTONS].sum())
     if n_done == 0:
         raise KeyboardInterrupt
 
-    W = tallies.view_weights()
-    views = tallies.views()
-    arrays: dict[str, np.ndarray] = {}
-    for t in names:
-        by_view = np.einsum("vc,bc...->bv...", W, sums[t])
-        for j, v in enumerate(views):
-            val, se = batch_means(by_view[:, j], n_b)
-            arrays[f"{t}/{v}"] = np.asarray(val / areas[t], dtype=np.float64)
-            arrays[f"{t}/{v}/stderr"] = np.asarray(se / areas[t], dtype=np.float64)
-            if t in SPATIAL:
-                share, _, flag = heavy_tail(by_view[:, j], n_b)
-                arrays[f"{t}/{v}/max_share"] = np.asarray(share, dtype=np.float64)
-                arrays[f"{t}/{v}/heavy_tail"] = np.asarray(flag, dtype=bool)
-    for e in ENERGY_NAMES:
-        val, se = batch_means(diag[:, _ENERGY_INDEX[e]], n_b)
-        arrays[f"energy/{e}"] = np.asarray(val, dtype=np.float64)
-        arrays[f"energy/{e}/stderr"] = np.asarray(se, dtype=np.float64)
-    _edges(tallies, arrays)
-
-    stats = {
-        "runtime_s": runtime,
-        "threads": threads,
-        "ran_on": {"threads": threads} if client is None else runner.describe(),
-        "batches_done": int(np.sum(n_b > 0)),
-        "photons_per_batch": [int(v) for v in n_b],
-        "rounds": rounds,
-        "scatterings": int(diag[:, D_SCATTERINGS].sum()),
-        "boundary_hits": int(diag[:, D_BOUNDARY].sum()),
-        "photons_cut": int(diag[:, D_N_CUT].sum()),
-        "max_scatterings": int(diag[:, D_MAX_EVENTS].max()),
-        "tracks": int(diag[:, D_TRACKS].sum()),
-        "photons_per_s": n_done / runtime if runtime > 0 else 0.0,
-        "events_per_s": float(diag[:, D_SCATTERINGS].sum()) / runtime if runtime > 0 else 0.0,
-    }
-    if target is not None:
-        def finite(v):
-            return v if math.isfinite(v) else None
-
-        stats["target"] = {**target.inputs(), "time_limit": target.time_limit, "error_reached": finite(status.reached),
-                           "error_unflagged": finite(status.unflagged), "bins_counted": status.counted,
-                           "bins_met": status.met, "bins_flagged": status.flagged, "met": status.is_met(target),
-                           "stopped_by": stopped_by}
-
-    def num(key):  # JSON-safe: a missing standard error (1 finished batch) is null
-        v = float(arrays[key])
-        return v if math.isfinite(v) else None
-
-    stats["energy"] = {e: [num(f"energy/{e}"), num(f"energy/{e}/stderr")] for e in ENERGY_NAMES}
-    stats["total"] = [num("total/all"), num("total/all/stderr")]
-    partial = stopped_by == "interrupt" or (target is None and n_done < photons)
-    res = Result(medium=medium, theta_i=theta_i, photons=n_done, photons_requested=photons, seed=seed,
-                 tallies=tallies, options=opts, partial=partial, arrays=arrays, stats=stats,
-                 version=bssrdf_ref.__version__, kernel_hash=kernel_hash())
+    arrays = reduce_rounds(plan, done)
+    stats = _stats(plan, runner, rule, done, arrays)
+    partial = done.stopped_by == "interrupt" or (target is None and n_done < plan.photons)
+    res = Result(medium=plan.medium, theta_i=plan.theta_i, photons=n_done, photons_requested=plan.photons,
+                 seed=plan.seed, tallies=plan.tallies, options=plan.options, partial=partial, arrays=arrays,
+                 stats=stats, version=bssrdf_ref.__version__, kernel_hash=kernel_hash())
     cut, _ = res.energy()["cut_off"]
     _, tot_se = res.total()
     if cut > 1e-4 or (cut > 0 and cut > tot_se):
-        warnings.warn(f"the event cap ({opts['max_events']} scatterings) cut off {cut:.3g} of the incident power "
-                      f"({stats['photons_cut']} photons); the total's standard error is {tot_se:.3g}. "
+        warnings.warn(f"the event cap ({plan.options['max_events']} scatterings) cut off {cut:.3g} of the incident "
+                      f"power ({stats['photons_cut']} photons); the total's standard error is {tot_se:.3g}. "
                       "Raise max_events for an unbiased reference.", CutoffWarning, stacklevel=2)
     return res
 

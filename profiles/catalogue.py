@@ -24,7 +24,7 @@ from pathlib import Path
 
 from bssrdf_ref import Medium
 from bssrdf_ref.validation import check_theta_i
-from montecarlo import PlaneNEE, PlaneStrip, Radial, Splitting, TallySpec, Target
+from montecarlo import PlaneNEE, PlaneStrip, Radial, TallySpec, Target, variance as _variance
 from montecarlo.estimators import choose
 
 __all__ = ["Scene", "scene", "scene_names", "scenes", "CATALOGUE", "regime_of", "scene_for_medium"]
@@ -56,7 +56,7 @@ class Scene:
     target_spec: tuple = ()  # ((key, value), ...) of the TOML table ``target``; x_min, x_max: bin centres, grid units
     time_limit: float | None = None
     plane_estimator: str = "nee"
-    splitting: bool = False
+    variance: object = None  # a montecarlo.variance configuration, or None (analog)
     nee_method: str = "mixture"  # PlaneNEE's method (the catalogue's default: montecarlo.estimators.choose)
     note: str = field(default="", compare=False)
 
@@ -73,11 +73,11 @@ class Scene:
 
     def simulate_options(self) -> dict:
         """Keyword arguments of :func:`montecarlo.simulate` for this scene (besides the tallies)."""
-        return {"batches": self.batches, "target": self.target(), "splitting": True if self.splitting else None}
+        return {"batches": self.batches, "target": self.target(), "variance": self.variance}
 
-    def expected_splitting(self) -> dict | None:
-        """The resolved lateral-splitting options a run of this scene records (None when off)."""
-        return Splitting().resolve(self.medium, self.tally_spec()) if self.splitting else None
+    def expected_variance(self) -> dict | None:
+        """The variance record a run of this scene makes (:func:`montecarlo.variance.record`; None when off)."""
+        return _variance.record(self.variance, self.medium, self.tally_spec())
 
     @property
     def length_scale(self) -> float:
@@ -131,13 +131,14 @@ def scene_for_medium(medium: Medium, theta_i: float, error: float = 0.03, time_l
     """A scene that is not in the catalogue: ``medium`` at ``theta_i``, the catalogue's default
     grid (bins of 0.5 mean free paths out to 16, strip 0.5), traced to ``error`` in 95% of the bins
     out to 8 mean free paths within ``time_limit`` seconds. ``estimator`` (plane_estimator,
-    splitting) defaults to the choice of :func:`montecarlo.estimators.choose`."""
+    variance, nee_method) defaults to the choice of :func:`montecarlo.estimators.choose`."""
     theta_i = check_theta_i(theta_i)
     est = choose(medium, theta_i, r_max=8.0 * medium.mean_free_path) if estimator is None else estimator
     sc = Scene(name="traced-medium", regime=regime_of(medium, theta_i), medium=medium, theta_i=theta_i,
                  photons=None, seed=int(seed), target_spec=(("error", float(error)), ("fraction", 0.95),
                                                             ("x_max", 8.0)),
-                 time_limit=time_limit, plane_estimator=est["plane_estimator"], splitting=est["splitting"],
+                 time_limit=time_limit, plane_estimator=est["plane_estimator"],
+                 variance=_variance.parse(est["variance"]),
                  nee_method=est.get("nee_method", "mixture"),
                  note="traced for a medium with no catalogue scene near it")
     sc.target()  # ValueError for a bad error or time limit
@@ -157,7 +158,7 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
     d = {**defaults, **entry}
     unknown = set(d) - {"regime", "theta_i", "photons", "seed", "tallies", "x_max", "bin_width", "strip_width",
                         "units", "batches", "medium", "material", "channel", "note", "target", "time_limit",
-                        "plane_estimator", "splitting", "nee_method"}
+                        "plane_estimator", "variance", "nee_method"}
     if unknown:
         raise ValueError(f"scene {name}: unknown keys {sorted(unknown)}")
     target = d.get("target")
@@ -189,7 +190,11 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
     est = d.get("plane_estimator", choice["plane_estimator"])
     if est not in PLANE_ESTIMATORS:
         raise ValueError(f"scene {name}: plane_estimator must be one of {PLANE_ESTIMATORS}; got {est!r}")
-    sc = replace(sc, plane_estimator=est, splitting=bool(d.get("splitting", choice["splitting"])),
+    try:
+        var = _variance.parse(d.get("variance", choice["variance"]))
+    except ValueError as exc:
+        raise ValueError(f"scene {name}: {exc}") from None
+    sc = replace(sc, plane_estimator=est, variance=var,
                  nee_method=str(d.get("nee_method", choice["nee_method"])))
     sc.tally_spec()
     return sc

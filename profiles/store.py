@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from montecarlo import Result, simulate
+from montecarlo import Result, simulate, variance as _variance
 
 from .catalogue import Scene, scene, scene_names
 
@@ -87,10 +87,10 @@ def _check_matches(sc: Scene, res: Result, path: Path) -> None:
     target = sc.target()
     want = {"medium": sc.medium.as_dict(), "theta_i": sc.theta_i, "seed": sc.seed,
             "tallies": sc.tally_spec().to_dict(), "batches": sc.batches,
-            "target": None if target is None else target.inputs(), "splitting": sc.expected_splitting()}
+            "target": None if target is None else target.inputs(), "variance": sc.expected_variance()}
     have = {"medium": res.medium.as_dict(), "theta_i": res.theta_i, "seed": res.seed,
             "tallies": res.tallies.to_dict(), "batches": res.options.get("batches"),
-            "target": res.options.get("target"), "splitting": res.options.get("splitting")}
+            "target": res.options.get("target"), "variance": _variance.recorded(res.options)}
     if target is None or sc.photons is not None:
         want["photons"], have["photons"] = sc.photons, res.photons_requested
     diff = [k for k in want if want[k] != have[k]]
@@ -124,11 +124,18 @@ def stored(data_dir: Path | str = DATA_DIR) -> list[str]:
     return out
 
 
-def trace_scene(sc: Scene, threads: int | None = None, progress: bool = True, client=None) -> Result:
+def trace_scene(sc: Scene, threads: int | None = None, progress: bool = True, client=None,
+                photons: int | None = None) -> Result:
     """Trace a scene (a catalogue entry or one made for a medium) with its tallies, target and
-    estimator, on local threads or on the dask cluster of ``client``."""
-    return simulate(sc.medium, sc.theta_i, sc.photons, sc.seed, tallies=sc.tally_spec(), threads=threads,
-                    progress=progress, client=client, **sc.simulate_options())
+    estimator, on local threads or on the dask cluster of ``client``; with ``photons``, a fixed
+    budget of that many photons instead of the scene's target or photon count (a quick run).
+
+    The one path from a scene to :func:`montecarlo.simulate`."""
+    opts = sc.simulate_options()
+    if photons is not None:
+        opts["target"] = None
+    return simulate(sc.medium, sc.theta_i, sc.photons if photons is None else photons, sc.seed,
+                    tallies=sc.tally_spec(), threads=threads, progress=progress, client=client, **opts)
 
 
 def regenerate(names: list[str] | None = None, data_dir: Path | str = DATA_DIR, force: bool = False,

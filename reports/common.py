@@ -142,14 +142,11 @@ class ReferenceSet:
             return None
 
     def _trace(self, name):
-        from montecarlo import simulate
-
         sc = profiles.scene(name)
         budget = sc.photons // 10 if sc.photons else 2000 * sc.batches  # a target scene: a short fixed run
         n = max(int(self.fresh_photons or max(budget, 500 * sc.batches)), sc.batches)
         t0 = time.perf_counter()
-        res = simulate(sc.medium, sc.theta_i, n, sc.seed, tallies=sc.tally_spec(), progress=self.progress,
-                       batches=sc.batches, splitting=True if sc.splitting else None)
+        res = profiles.trace_scene(sc, progress=self.progress, photons=n)
         self.log(f"  traced fresh {name}: {n:,d} photons, {time.perf_counter() - t0:.1f} s")
         if res.partial:
             self.missing[name] = "fresh trace interrupted"

@@ -19,6 +19,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from montecarlo import variance  # noqa: E402
+
 from .common import Figure, save_figure  # noqa: E402
 
 __all__ = ["FIGURE", "precision_row", "precision_rows", "build"]
@@ -28,10 +30,14 @@ _COLUMNS = ("scene", "regime", "target", "fraction", "reached", "bins_counted", 
             "met", "stopped_by", "photons", "runtime_s", "estimator")
 
 
+_SHORT = {"splitting": "split"}  # the estimator column's names of techniques
+
+
 def _estimator(ref) -> str:
     t = ref.result.tallies
     est = f"nee/{t.plane_nee.method}" if t.plane_nee is not None else "strip"
-    return est + ("+split" if ref.result.options.get("splitting") else "")
+    rec = variance.recorded(ref.result.options)
+    return est + ("" if rec is None else "+" + _SHORT.get(rec["method"], rec["method"]))
 
 
 def precision_row(ref) -> dict:

@@ -13,7 +13,7 @@ SPEC = TallySpec(map2d=Map2D((-3, 3, 12), (-3, 3, 12)), radial=Radial((0, 5, 10)
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
-@pytest.mark.parametrize("kw", [dict(), dict(absorption="implicit", boundary="split", splitting=True)])
+@pytest.mark.parametrize("kw", [dict(), dict(absorption="implicit", boundary="split", variance="splitting")])
 def test_bit_identical_across_threads(kw):
     m = Medium(sigma_s=2.0, sigma_a=0.1, g=0.6, eta=1.3)
     a = simulate(m, 40.0, 6_400, seed=11, tallies=SPEC, threads=1, progress=False, **kw)
@@ -41,14 +41,15 @@ def test_a_batch_is_a_pure_function_of_its_inputs():
     """Batches traced one at a time (as separate tasks would) equal the same batches traced together."""
     from montecarlo.kernel import launch_parameters
     from montecarlo.rng import batch_states
-    from montecarlo.simulate import DEFAULTS, Splitting, trace_batches, window_parameters
+    from montecarlo.simulate import DEFAULTS, trace_batches
+    from montecarlo.variance import Splitting
 
     m = Medium(sigma_s=1.0, sigma_a=0.05, g=0.3, eta=1.3)
     p = launch_parameters(m, 30.0, absorption=DEFAULTS["absorption"], boundary=DEFAULTS["boundary"],
                           w_min=DEFAULTS["w_min"], roulette_survival=DEFAULTS["roulette_survival"],
                           max_events=DEFAULTS["max_events"])
     tg = SPEC.geometry()
-    wp = window_parameters(Splitting().resolve(m, SPEC))
+    wp = Splitting().windows(m, SPEC).vector()
     states = batch_states(5, 4)
     n = np.full(4, 200, dtype=np.int64)
     diag, raw = trace_batches(p, tg, wp, states, n, SPEC.shapes())

@@ -38,8 +38,8 @@ def client():
 
 
 def test_local_cluster_gives_the_threads_numbers(client):
-    a = simulate(M, 30.0, 12_800, 5, tallies=SPEC, progress=False, splitting=True)
-    b = simulate(M, 30.0, 12_800, 5, tallies=SPEC, progress=False, splitting=True, client=client)
+    a = simulate(M, 30.0, 12_800, 5, tallies=SPEC, progress=False, variance="splitting")
+    b = simulate(M, 30.0, 12_800, 5, tallies=SPEC, progress=False, variance="splitting", client=client)
     _same(a, b)
     assert b.stats["ran_on"]["workers"] == 2
 

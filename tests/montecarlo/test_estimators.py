@@ -83,7 +83,7 @@ def test_lateral_splitting_unbiased():
     m = Medium(sigma_s=1.0, sigma_a=0.02)
     spec = TallySpec(plane_nee=PlaneNEE((-10.25, 10.25, 41), 0.5))
     a = simulate(m, 45.0, 40_000, seed=6, tallies=spec, progress=False)
-    b = simulate(m, 45.0, 10_000, seed=7, tallies=spec, progress=False, splitting=True)
+    b = simulate(m, 45.0, 10_000, seed=7, tallies=spec, progress=False, variance="splitting")
     assert b.stats["tracks"] > b.photons  # it did split
     assert abs(_z(a.total(), b.total())) < 4
     p, df = _chi2_p(*a.value("plane_nee"), *b.value("plane_nee"))

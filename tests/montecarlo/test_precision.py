@@ -157,7 +157,7 @@ def test_error_bars_are_honest_near_middle_and_far():
     est = choose(m, 45.0, r_max=12.0)  # the default estimator: the one the references use
     assert est["plane_estimator"] == "nee"
     spec = TallySpec(plane_nee=PlaneNEE((-12.25, 12.25, 49), 0.5, method=est["nee_method"]))
-    runs = [simulate(m, 45.0, 128_000, seed, tallies=spec, progress=False, splitting=True if est["splitting"] else None)
+    runs = [simulate(m, 45.0, 128_000, seed, tallies=spec, progress=False, variance=est["variance"])
             for seed in range(100, 200)]
     x = runs[0].plane_profile()[0]
     ranges = {"near": np.abs(x) < 2, "middle": (np.abs(x) >= 2) & (np.abs(x) < 6), "far": np.abs(x) >= 6}

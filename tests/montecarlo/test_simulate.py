@@ -27,7 +27,8 @@ M = Medium(1.0, 0.1)
     (dict(max_events=0), "max_events"),
     (dict(threads=10_000), "threads"),
     (dict(tallies="plane"), "tallies"),
-    (dict(splitting="yes"), "splitting"),
+    (dict(variance="yes"), "variance"),
+    (dict(variance=True), "variance"),
 ])
 def test_bad_input_names_the_parameter(kw, match):
     args = dict(medium=M, theta_i=0.0, photons=6400, seed=1, progress=False)

@@ -6,6 +6,7 @@ import pytest
 import profiles
 import profiles.catalogue as scenes_mod
 from bssrdf_ref.models import get_model
+from montecarlo import variance
 from profiles.store import reference_path
 
 TINY = """
@@ -66,7 +67,7 @@ def test_every_stored_reference_still_matches_its_scene():
         assert ref.plane_tally == ("plane_nee" if sc.plane_estimator == "nee" else "plane_strip")
         if sc.plane_estimator == "nee":
             assert ref.result.tallies.plane_nee.method == sc.nee_method
-        assert (ref.result.options.get("splitting") is not None) == sc.splitting
+        assert (variance.recorded(ref.result.options) is not None) == (sc.variance is not None)
         tg = ref.result.stats["target"]
         assert tg["error"] == sc.target().error and tg["stopped_by"] in ("target", "time_limit")
         assert tg["met"] or tg["stopped_by"] == "time_limit"
@@ -114,7 +115,7 @@ theta_i = 30.0
 medium = { sigma_s = 1.0, sigma_a = 0.3, g = 0.0, eta = 1.0 }
 target = { error = 0.05, fraction = 0.9, x_min = 0.5 }
 plane_estimator = "strip"
-splitting = true
+variance = "splitting"
 """
 
 
@@ -133,7 +134,7 @@ def test_a_scene_with_a_target(tmp_path, monkeypatch):
         assert "5% in 90% of bins" in sc.describe()
         profiles.regenerate(data_dir=data, progress=False, log=lambda s: None)
         ref = profiles.load("tiny-t", data)
-        assert ref.plane_tally == "plane_strip" and ref.result.options["splitting"] is not None
+        assert ref.plane_tally == "plane_strip" and ref.result.options["variance"]["method"] == "splitting"
         tg = ref.result.stats["target"]
         assert tg["met"] and tg["error_reached"] <= 0.05
         x, v, e = ref.profile()

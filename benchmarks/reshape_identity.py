@@ -1,0 +1,144 @@
+"""Bit-identity of the tracer across a reshaping of its code (issue 15, "Shape").
+
+Runs a fixed set of small runs (several scenes and estimator options: lateral splitting on and
+off, next-event and strip plane tallies, the per-bin and mixture methods, implicit capture and
+Fresnel splitting, a target run in several rounds, catalogue scenes through
+``profiles.trace_scene``, 1 and 2 threads) and either saves every tally array with the run's
+photons, rounds, tracks and scatterings (``--save DIR``), or compares a fresh run of the code as
+it is now with the saved files, bit for bit (``--check DIR``). Run ``--save`` with the code
+before the change and ``--check`` after it; the same seed and options must give identical bytes.
+
+    .venv/bin/python benchmarks/reshape_identity.py --save /tmp/before
+    .venv/bin/python benchmarks/reshape_identity.py --check /tmp/before
+
+The script speaks both the old keyword (``splitting=True``) and the new one
+(``variance=...``), whichever :func:`montecarlo.simulate` accepts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import os
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+import numpy as np  # noqa: E402
+
+from bssrdf_ref import Medium  # noqa: E402
+from montecarlo import DirectionHist, Map2D, PlaneNEE, PlaneSector, PlaneStrip, Radial, TallySpec, Target, \
+    simulate  # noqa: E402
+
+X = (-8.25, 8.25, 33)
+
+
+def _split_kw(on: bool) -> dict:
+    """The keyword that turns today's lateral splitting on, in the API of the code under test."""
+    params = inspect.signature(simulate).parameters
+    if "variance" in params:
+        from montecarlo.variance import Splitting
+
+        return {"variance": Splitting() if on else None}
+    return {"splitting": True if on else None}
+
+
+def _cases():
+    m1 = Medium(1.0, 0.01)
+    m2 = Medium(1.0, 0.1, g=0.5, eta=1.4)
+    m3 = Medium(1.0, 1.0)
+    m4 = Medium(10.0, 0.1, g=0.9, eta=1.3)
+    full = TallySpec(map2d=Map2D((-4, 4, 8), (-4, 4, 8)), radial=Radial((0, 8, 16)), plane_strip=PlaneStrip(X),
+                     plane_sector=PlaneSector(X), plane_nee=PlaneNEE(X), direction=DirectionHist(6, 2), orders=3)
+    yield "default-nosplit-t2", lambda: simulate(m1, 0.0, 6400, 1, progress=False, threads=2, **_split_kw(False))
+    for th in (1, 2):
+        yield f"default-split-t{th}", lambda th=th: simulate(m1, 0.0, 6400, 1, progress=False, threads=th,
+                                                            **_split_kw(True))
+    yield "full-split-implicit", lambda: simulate(m2, 30.0, 6400, 2, tallies=full, progress=False, threads=2,
+                                                  absorption="implicit", boundary="split", **_split_kw(True))
+    yield "full-nosplit", lambda: simulate(m2, 30.0, 6400, 2, tallies=full, progress=False, threads=1,
+                                           **_split_kw(False))
+    for th in (1, 2):
+        yield f"perbin-split-t{th}", lambda th=th: simulate(
+            m3, 45.0, 3200, 3, tallies=TallySpec(plane_nee=PlaneNEE(X, method="per-bin")), progress=False,
+            threads=th, **_split_kw(True))
+    yield "strip-split-aniso", lambda: simulate(m4, 0.0, 3200, 4, tallies=TallySpec(plane_strip=PlaneStrip(X)),
+                                                progress=False, threads=2, batches=32, **_split_kw(True))
+    tgt = Target(0.25, r_min=0.5, r_max=6.0, max_photons=400_000)
+    for th in (1, 2):
+        yield f"target-split-t{th}", lambda th=th: simulate(
+            m2, 45.0, None, 5, tallies=TallySpec(plane_nee=PlaneNEE(X)), progress=False, threads=th, target=tgt,
+            batches=32, **_split_kw(True))
+    yield "target-nosplit", lambda: simulate(m1, 0.0, 3200, 6, tallies=TallySpec(plane_strip=PlaneStrip(X)),
+                                             progress=False, threads=2, target=Target(0.3, r_max=4.0,
+                                                                                      max_photons=200_000),
+                                             **_split_kw(False))
+    for name, photons in (("paper-sa1-t45-eta1", 6400), ("jensen-ketchup-g-t0", 6400)):
+        yield f"scene-{name}", lambda name=name, photons=photons: _scene_run(name, photons, None)
+    yield "scene-target-paper-sa0p1-t45-eta1", lambda: _scene_run("paper-sa0p1-t45-eta1", None, 0.3)
+
+
+def _scene_run(name, photons, error):
+    """A catalogue scene through the one scene-to-run path, made small: a fixed photon count, or
+    a loose target of ``error`` (time limit off, so the rounds are decided by the numbers alone)."""
+    import profiles
+
+    sc = profiles.scene(name)
+    if error is None:
+        sc = replace(sc, photons=photons, target_spec=(), time_limit=None)
+    else:
+        spec = dict(sc.target_spec)
+        spec["error"] = error
+        sc = replace(sc, photons=None, target_spec=tuple(sorted(spec.items())), time_limit=None)
+    return profiles.trace_scene(sc, threads=2, progress=False)
+
+
+def _record(res) -> tuple[dict, dict]:
+    s = res.stats
+    meta = {"photons": res.photons, "rounds": s["rounds"], "tracks": s["tracks"], "scatterings": s["scatterings"],
+            "boundary_hits": s["boundary_hits"], "photons_per_batch": s["photons_per_batch"],
+            "target": {k: v for k, v in (s.get("target") or {}).items() if k != "time_limit"}}
+    return {k: np.asarray(v) for k, v in res.arrays.items()}, meta
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    g = ap.add_mutually_exclusive_group(required=True)
+    g.add_argument("--save", metavar="DIR")
+    g.add_argument("--check", metavar="DIR")
+    ap.add_argument("--only", nargs="+", metavar="CASE")
+    args = ap.parse_args(argv)
+    out = Path(args.save or args.check)
+    out.mkdir(parents=True, exist_ok=True)
+    bad = 0
+    for name, run in _cases():
+        if args.only and name not in args.only:
+            continue
+        arrays, meta = _record(run())
+        if args.save:
+            np.savez(out / f"{name}.npz", **arrays)
+            (out / f"{name}.json").write_text(json.dumps(meta, sort_keys=True))
+            print(f"saved {name}: {meta['photons']} photons, {len(meta['rounds'])} round(s), {len(arrays)} arrays")
+            continue
+        with np.load(out / f"{name}.npz") as z:
+            old = {k: z[k] for k in z.files}
+        old_meta = json.loads((out / f"{name}.json").read_text())
+        diff = sorted(k for k in set(old) | set(arrays)
+                      if k not in old or k not in arrays or old[k].dtype != arrays[k].dtype
+                      or old[k].shape != arrays[k].shape or old[k].tobytes() != arrays[k].tobytes())
+        mdiff = sorted(k for k in set(old_meta) | set(meta) if old_meta.get(k) != json.loads(json.dumps(meta)).get(k))
+        ok = not diff and not mdiff
+        bad += not ok
+        print(f"{'identical' if ok else 'DIFFERENT'} {name}: {len(arrays)} arrays bit for bit, "
+              f"{meta['photons']} photons, {len(meta['rounds'])} round(s)"
+              + (f"; differ: arrays {diff[:6]} meta {mdiff}" if not ok else ""))
+    if args.check:
+        print("all identical" if bad == 0 else f"{bad} case(s) differ")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,154 @@
+"""Variance reduction for the tracer: one module per technique, one registry, one argument.
+
+:func:`montecarlo.simulate` takes ``variance=``: ``None`` (analog transport), a technique's
+name (its default configuration), or a technique's configuration object, e.g.
+``variance=Splitting(kappa=0.3)``. A technique changes variances only, never expected values.
+
+Every technique is one module of this package and gives three things:
+
+* **a validated, frozen configuration**: a frozen dataclass with a class attribute ``name``
+  (its key in :data:`TECHNIQUES`), ``resolve(medium, tallies) -> dict`` (the parameters for a
+  scene, defaults filled in, ``ValueError`` naming a bad one), ``windows(medium, tallies) ->
+  WeightWindows`` (its weight windows, :mod:`montecarlo.variance.windows`), and
+  ``to_dict()`` / ``from_dict()``;
+* **a kernel hook called at a named point** of the walk (:mod:`montecarlo.variance.hooks`):
+  today the ``collision`` point, where the photon's window cell is looked up and
+  :func:`~montecarlo.variance.windows.apply_window` splits or rouletttes it;
+* **a registry entry**: the module's ``TECHNIQUE`` (its configuration class), listed in
+  :data:`TECHNIQUES` below.
+
+What a run records (``Result.options["variance"]``, see :func:`record`) is the technique's
+name, its resolved parameters and the digest of its windows; that record is part of the run's
+inputs hash and of what makes a stored reference stale (``profiles.store``). The kernel hash
+and the numba cache check read the technique modules from this registry
+(:func:`kernel_modules`), so a new module cannot leave a stale cache or hash unnoticed.
+
+To add a technique (as ``bssrdf_ref/models/base.py`` says for models):
+
+1. write ``montecarlo/variance/<name>.py`` with its configuration class (above), its mesh
+   class if it brings a new kind of window mesh (``kind``, ``n_cells``, ``parameters()``,
+   ``to_dict()``/``from_dict()``) and the njit cell lookup of that mesh, and a
+   ``TECHNIQUE = <ConfigClass>`` line; register any window generator method with
+   ``WindowGenerator.register``;
+2. add the module to :data:`TECHNIQUES` below (its name is what ``variance=``, the catalogue's
+   ``variance`` table and the CLI accept);
+3. if it brings a new mesh kind: add the kind to ``windows.MESH_KINDS`` and a branch to
+   ``hooks.collision_window``;
+4. test it against the analog estimator bin by bin and against an exact total
+   (tests/montecarlo/test_variance.py shows how).
+
+Examples
+--------
+>>> from bssrdf_ref import Medium
+>>> from montecarlo import TallySpec
+>>> rec = record("splitting", Medium(1.0, 0.01), TallySpec.default())
+>>> rec["method"], round(rec["kappa"], 4), len(rec["windows"])
+('splitting', 0.3463, 16)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import hooks, splitting, windows
+from .splitting import Splitting
+from .windows import WeightWindows, WindowGenerator, off_vector
+
+__all__ = ["TECHNIQUES", "Splitting", "WeightWindows", "WindowGenerator", "configuration", "record", "prepare",
+           "recorded", "parse", "kernel_modules", "mesh_types", "names", "off_vector"]
+
+#: the techniques by name: name -> module (its ``TECHNIQUE`` is the configuration class)
+TECHNIQUES = {"splitting": splitting}
+
+
+def names() -> list[str]:
+    """Names of the registered techniques."""
+    return list(TECHNIQUES)
+
+
+def configuration(variance):
+    """The technique configuration of a ``variance=`` argument: None, a registered name, or a
+    configuration object; ``ValueError`` naming ``variance`` otherwise."""
+    if variance is None:
+        return None
+    if isinstance(variance, str):
+        if variance not in TECHNIQUES:
+            raise ValueError(f"variance must be None, one of {names()} or a technique configuration; "
+                             f"got {variance!r}")
+        return TECHNIQUES[variance].TECHNIQUE()
+    if isinstance(variance, tuple(m.TECHNIQUE for m in TECHNIQUES.values())):
+        return variance
+    raise ValueError(f"variance must be None, one of {names()} or a technique configuration "
+                     f"(e.g. montecarlo.variance.Splitting()); got {variance!r}")
+
+
+def _record(name: str, params: dict, ww: WeightWindows | None) -> dict:
+    return {"method": name, **params, **({"windows": ww.digest()} if ww is not None else {})}
+
+
+def prepare(variance, medium, tallies) -> tuple[dict | None, np.ndarray]:
+    """(record, kernel window vector) of a ``variance=`` argument for ``medium`` and ``tallies``.
+
+    The record is JSON-safe: the technique's name (``method``), its resolved parameters and the
+    digest of its weight windows (``windows``); None for analog transport."""
+    cfg = configuration(variance)
+    if cfg is None:
+        return None, off_vector()
+    params = cfg.resolve(medium, tallies)
+    ww = cfg.windows(medium, tallies)
+    return _record(cfg.name, params, ww), (off_vector() if ww is None else ww.vector())
+
+
+def record(variance, medium, tallies) -> dict | None:
+    """What a run with this ``variance=`` argument records (:func:`prepare`'s first part)."""
+    return prepare(variance, medium, tallies)[0]
+
+
+def recorded(options: dict) -> dict | None:
+    """The variance record of a run's ``options``. Runs stored before this package recorded
+    lateral splitting as ``options["splitting"]`` (its resolved parameters, or None); that entry
+    reads as the record a run with :class:`Splitting` of the same parameters makes now, so
+    stored references stay comparable without tracing them again."""
+    if "variance" in options:
+        return options["variance"]
+    old = options.get("splitting")
+    if old is None:
+        return None
+    return _record(Splitting.name, dict(old), splitting.lateral_windows(**old))
+
+
+def kernel_modules() -> list:
+    """The modules of this package whose numba code the kernel compiles in: the hooks, the
+    windows and every registered technique."""
+    mods = {hooks.__name__: hooks, windows.__name__: windows}
+    for m in TECHNIQUES.values():
+        mods[m.__name__] = m
+    return list(mods.values())
+
+
+def mesh_types() -> dict:
+    """Window mesh classes by kind, from the registered techniques' modules."""
+    out = {}
+    for m in TECHNIQUES.values():
+        for v in vars(m).values():
+            kind = getattr(v, "kind", None)
+            if isinstance(v, type) and isinstance(kind, str) and hasattr(v, "from_dict"):
+                out[kind] = v
+    return out
+
+
+def parse(entry):
+    """The configuration of a written ``variance`` entry (a catalogue's ``variance`` table, a
+    command-line value): ``"none"`` or None (off), a technique's name (its defaults), or a table
+    ``{method = name, <option> = value, ...}``; ``ValueError`` naming ``variance`` otherwise."""
+    if entry is None or entry == "none":
+        return None
+    if isinstance(entry, str):
+        return configuration(entry)
+    if isinstance(entry, dict):
+        d = dict(entry)
+        method = d.pop("method", None)
+        if method not in TECHNIQUES:
+            raise ValueError(f"variance method must be one of {names()}; got {method!r}")
+        return TECHNIQUES[method].TECHNIQUE.from_dict(d)
+    raise ValueError(f"variance must be 'none', one of {names()} or a table with a method; got {entry!r}")

@@ -1,0 +1,196 @@
+"""Lateral splitting: weight windows from a closed-form importance in the lateral position (issue 3).
+
+The importance of a photon at lateral position (x, y), rho = sqrt(x² + y²), is
+
+    ln I = kappa (rho_c - rho0) + power ln(rho_c / rho0)   (0 for rho_c <= rho0)
+           - plane |y|,                                    rho_c = min(rho, rho_max),
+
+and the levels j = floor(log2 I) (clamped to +-``max_level``) are the cells of the window mesh
+(:class:`LateralLevels`). Level j has the target weight W_j = 2^-j (times the launch weight):
+its window is [W_j / 2, 2 W_j], survival weight W_j, at most 64 copies per split. Moving up a
+level doubles the tracks and halves their weight; moving down is Russian roulette.
+
+* configuration: :class:`Splitting` (frozen; :meth:`Splitting.resolve` fills the defaults for
+  a scene and validates);
+* kernel hook: :func:`lateral_level`, the mesh's cell lookup, called through
+  :func:`montecarlo.variance.hooks.collision_window` at every collision;
+* registry entry: :data:`TECHNIQUE` (``"splitting"``), and the window generator method
+  ``"lateral"``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numba import njit
+
+from .windows import V_MESH, WeightWindows, WindowGenerator
+
+__all__ = ["Splitting", "LateralLevels", "lateral_level", "lateral_windows", "TECHNIQUE"]
+
+_INV_LN2 = 1.0 / math.log(2.0)
+
+# mesh parameter slots in the kernel vector (after V_MESH)
+M_KAPPA, M_POWER, M_RHO0, M_RHOMAX, M_PLANE, M_MAXLEVEL = range(6)
+
+
+@dataclass(frozen=True)
+class Splitting:
+    """Lateral splitting (weight windows) for far-field tallies.
+
+    Defaults (``None``): rho0 = one transport mean free path 1/sigma_t'; rho_max = the largest
+    |x|, r of the run's spatial tallies; kappa = sigma_tr + ln(rho_max / rho0) / rho_max, i.e.
+    the diffusion decay rate sigma_tr (at least 0.05 sigma_t') plus a gain of rho_max / rho0
+    over the tallied range, which makes up for the power-law part of Rd's fall-off; plane =
+    kappa when the run has a plane-of-incidence tally (the importance then also falls away from
+    y = 0, where that tally cannot use a photon), else 0. With a radial tally beside the plane
+    one the window serves the plane tally, the one a target counts
+    (:func:`montecarlo.precision.target_tallies`): sigma_s = 1, sigma_a = 0.01, normal incidence,
+    plane and radial tallies, 1e6 photons, the worst plane bin's FOM was 1.7-2.5x and the
+    median's 2.4-2.9x that of plane = 0 (its radial annuli far out get fewer tracks).
+    Measured for sigma_s = 1, sigma_a = 0.01, theta_i = 45, bins to |x| = 16: ~3 tracks per
+    photon, and 1% in every NEE bin ~20x sooner than without splitting
+    (benchmarks/bench_tracer.py --study).
+
+    Why power = 0: with I ~ 1/Rd(rho) (power 2) the density of tracks *inside* the medium grows
+    like rho (the fluence falls more slowly than the surface exitance) and the work explodes
+    (measured: > 1e4 tracks per photon out to rho = 16 at alpha = 0.99). With I = exp(sigma_tr rho)
+    the tracks per photon stay at a few, and the relative error of a far bin grows slowly instead
+    of exponentially (benchmarks/bench_tracer.py --study).
+
+    It changes only the variance, never the expected values (tests/montecarlo/test_estimators.py).
+    """
+
+    kappa: float | None = None
+    power: float = 0.0
+    rho0: float | None = None
+    rho_max: float | None = None
+    plane: float | None = None
+    max_level: int = 30
+
+    name = "splitting"
+
+    def resolve(self, medium, tallies) -> dict:
+        """The parameters for ``medium`` and ``tallies`` (defaults filled in), validated."""
+        mfp = medium.mean_free_path
+        rho0 = mfp if self.rho0 is None else float(self.rho0)
+        if self.rho_max is None:
+            ext = [0.0]
+            for name in ("plane_strip", "plane_sector", "plane_nee"):
+                t = getattr(tallies, name)
+                if t is not None:
+                    ext.append(max(abs(t.x.start), abs(t.x.stop)))
+            if tallies.radial is not None:
+                ext.append(tallies.radial.r.stop)
+            if tallies.map2d is not None:
+                m = tallies.map2d
+                ext.append(math.hypot(max(abs(m.x.start), abs(m.x.stop)), max(abs(m.y.start), abs(m.y.stop))))
+            rho_max = max(ext)
+        else:
+            rho_max = float(self.rho_max)
+        if self.kappa is None:
+            kappa = max(medium.sigma_tr, 0.05 / mfp)
+            if rho_max > rho0:
+                kappa += math.log(rho_max / rho0) / rho_max
+        else:
+            kappa = float(self.kappa)
+        if self.plane is None:
+            has_plane = any(getattr(tallies, n) is not None for n in ("plane_strip", "plane_sector", "plane_nee"))
+            plane = kappa if has_plane else 0.0
+        else:
+            plane = float(self.plane)
+        for name, v in (("kappa", kappa), ("power", self.power), ("rho0", rho0), ("rho_max", rho_max),
+                        ("plane", plane)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"splitting {name} must be finite and >= 0; got {v}")
+        if rho0 <= 0:
+            raise ValueError(f"splitting rho0 must be > 0; got {rho0}")
+        return {"kappa": kappa, "power": float(self.power), "rho0": rho0, "rho_max": rho_max, "plane": plane,
+                "max_level": _max_level(self.max_level)}
+
+    def windows(self, medium, tallies) -> WeightWindows:
+        """The weight windows of this configuration for ``medium`` and ``tallies``."""
+        return lateral_windows(**self.resolve(medium, tallies))
+
+    def to_dict(self) -> dict:
+        """The configuration as given (``None`` for a default), JSON-safe."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Splitting":
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"splitting options must be among {sorted(cls.__dataclass_fields__)}; "
+                             f"got {sorted(unknown)}")
+        return cls(**d)
+
+
+def _max_level(v) -> int:
+    if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) or (isinstance(v, float) and v.is_integer())):
+        raise ValueError(f"splitting max_level must be an integer >= 0; got {v!r}")
+    if not 0 <= int(v) <= 60:
+        raise ValueError(f"splitting max_level must be an integer in [0, 60]; got {int(v)}")
+    return int(v)
+
+
+@dataclass(frozen=True)
+class LateralLevels:
+    """The mesh of lateral splitting: cell ``j + max_level`` holds the photons whose importance
+    level (module docstring) is j, j in [-max_level, max_level]."""
+
+    kappa: float
+    power: float
+    rho0: float
+    rho_max: float
+    plane: float
+    max_level: int
+
+    kind = "lateral_levels"
+
+    @property
+    def n_cells(self) -> int:
+        return 2 * self.max_level + 1
+
+    def parameters(self) -> list[float]:
+        """The kernel's mesh slots (``M_*`` order)."""
+        return [self.kappa, self.power, self.rho0, self.rho_max, self.plane, float(self.max_level)]
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "LateralLevels":
+        return cls(**{k: v for k, v in d.items() if k != "kind"})
+
+
+def lateral_windows(kappa, power, rho0, rho_max, plane, max_level) -> WeightWindows:
+    """Windows [W_j / 2, 2 W_j], W_j = 2^-j, survival W_j, on the levels of :class:`LateralLevels`."""
+    mesh = LateralLevels(kappa, power, rho0, rho_max, plane, max_level)
+    j = np.arange(-max_level, max_level + 1)
+    target = 0.5 ** j.astype(np.float64)
+    return WeightWindows(mesh, 0.5 * target, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=64,
+                         max_stack=4096)
+
+
+WindowGenerator.register("lateral", lambda medium, tallies, **kw: Splitting(**kw).windows(medium, tallies))
+
+
+@njit(cache=True, inline="always")
+def lateral_level(x, y, wv):
+    """Cell of :class:`LateralLevels` for a photon at (x, y): floor(log2 I(x, y)), clamped to
+    [-max_level, max_level], plus max_level; ``wv`` is the kernel's window vector."""
+    rc = min(math.sqrt(x * x + y * y), wv[V_MESH + M_RHOMAX])
+    l2 = 0.0
+    if rc > wv[V_MESH + M_RHO0]:
+        l2 = wv[V_MESH + M_KAPPA] * (rc - wv[V_MESH + M_RHO0])
+        if wv[V_MESH + M_POWER] != 0.0:
+            l2 += wv[V_MESH + M_POWER] * math.log(rc / wv[V_MESH + M_RHO0])
+    l2 -= wv[V_MESH + M_PLANE] * abs(y)
+    top = wv[V_MESH + M_MAXLEVEL]
+    return int(math.floor(max(-top, min(top, l2 * _INV_LN2)))) + int(top)
+
+
+#: the registry entry (montecarlo.variance.TECHNIQUES)
+TECHNIQUE = Splitting

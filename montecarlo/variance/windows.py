@@ -1,0 +1,293 @@
+"""Weight windows: the one object every window technique produces, and the one kernel step that applies it.
+
+After OpenMC's ``openmc.WeightWindows`` (``openmc/weight_windows.py``, ``src/weight_windows.cpp``):
+a window is a mesh over the photon's phase space and, per mesh cell, a lower and an upper weight
+bound; a photon above its cell's upper bound is split, one below the lower bound plays Russian
+roulette. Weights here are relative to the launch weight T12 (the kernel multiplies them by it),
+so one window serves every incidence angle and index of the scene's medium.
+
+* :class:`WeightWindows` is frozen: its setters validate once, at construction; it serializes
+  (:meth:`~WeightWindows.to_dict`, :meth:`~WeightWindows.from_dict`), compares (``==``) and has a
+  :meth:`~WeightWindows.digest` that goes into a run's inputs (so a changed window makes a stored
+  reference stale), and :meth:`~WeightWindows.vector` packs it for the kernel.
+* :class:`WindowGenerator` makes windows for a scene by a named method (``method=``), the way
+  ``openmc.WeightWindowGenerator`` does; each technique module registers its methods.
+* :func:`apply_window` is the njit step the kernel calls at a collision (after absorption, before
+  the scattering direction is drawn); the mesh lookup that feeds it is
+  :func:`montecarlo.variance.hooks.collision_window`.
+
+The kernel vector (float64): ``[mesh kind, survival ratio, max split, max waiting copies, number
+of cells, MESH_SLOTS mesh parameters, lower bounds (cells), upper bounds (cells)]``; all zero
+(kind 0) when no window is used.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+
+import numpy as np
+from numba import njit
+
+from ..rng import uniform
+
+__all__ = ["WeightWindows", "WindowGenerator", "apply_window", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
+           "V_CELLS", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector", "MESH_KINDS"]
+
+# kernel vector layout
+V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS = range(5)
+V_MESH = 5
+MESH_SLOTS = 8
+V_HEADER = V_MESH + MESH_SLOTS
+
+#: mesh kinds the kernel knows (montecarlo.variance.hooks.collision_window dispatches on the code)
+MESH_KINDS = {"lateral_levels": 1}
+
+
+def off_vector() -> np.ndarray:
+    """The kernel vector of a run without weight windows."""
+    return np.zeros(V_HEADER)
+
+
+class WeightWindows:
+    """Weight windows on a mesh (after ``openmc.WeightWindows``), relative to the launch weight.
+
+    Parameters
+    ----------
+    mesh : object
+        The phase-space mesh: anything with ``kind`` (a key of :data:`MESH_KINDS`), ``n_cells``,
+        ``parameters()`` (at most :data:`MESH_SLOTS` floats the kernel's cell lookup reads) and
+        ``to_dict()``; e.g. :class:`montecarlo.variance.splitting.LateralLevels`.
+    lower_bounds : array of float, shape (mesh.n_cells,)
+        Lower weight bound per cell, > 0, in units of the launch weight.
+    upper_bounds : array of float, optional
+        Upper weight bound per cell (> lower bound). Exactly one of ``upper_bounds`` and
+        ``upper_bound_ratio`` is given.
+    upper_bound_ratio : float, optional
+        Upper bound / lower bound, > 1, the same in every cell.
+    survival_ratio : float
+        Weight of a photon that survives roulette, and the weight that splitting aims at, as a
+        multiple of the lower bound; in (1, upper / lower] (default 2).
+    max_split : int
+        Most copies one split makes, >= 2 (default 64).
+    max_stack : int
+        Most copies waiting per photon, >= 1 (default 4096); a photon that would overflow it is
+        not split (unbiased: splitting is optional).
+    """
+
+    _frozen = False
+
+    def __init__(self, mesh, lower_bounds, upper_bounds=None, upper_bound_ratio=None, survival_ratio=2.0,
+                 max_split=64, max_stack=4096):
+        self.mesh = mesh
+        self.lower_bounds = lower_bounds
+        if (upper_bounds is None) == (upper_bound_ratio is None):
+            raise ValueError("weight windows: give exactly one of upper_bounds and upper_bound_ratio")
+        if upper_bound_ratio is not None:
+            r = float(upper_bound_ratio)
+            if not (math.isfinite(r) and r > 1.0):
+                raise ValueError(f"weight windows upper_bound_ratio must be finite and > 1; got {upper_bound_ratio!r}")
+            upper_bounds = self.lower_bounds * r
+        self.upper_bounds = upper_bounds
+        self.survival_ratio = survival_ratio
+        self.max_split = max_split
+        self.max_stack = max_stack
+        self._frozen = True
+
+    def __setattr__(self, name, value):
+        if self._frozen:
+            raise AttributeError(f"WeightWindows is frozen; make a new one instead of setting {name}")
+        object.__setattr__(self, name, value)
+
+    # ---- validated fields ---------------------------------------------------------------------
+    @property
+    def mesh(self):
+        return self._mesh
+
+    @mesh.setter
+    def mesh(self, mesh):
+        for attr in ("kind", "n_cells", "parameters", "to_dict"):
+            if not hasattr(mesh, attr):
+                raise ValueError(f"weight windows mesh must have {attr!r}; got {type(mesh).__name__}")
+        if mesh.kind not in MESH_KINDS:
+            raise ValueError(f"weight windows mesh kind must be one of {sorted(MESH_KINDS)}; got {mesh.kind!r}")
+        if len(mesh.parameters()) > MESH_SLOTS:
+            raise ValueError(f"weight windows mesh has more than {MESH_SLOTS} parameters")
+        object.__setattr__(self, "_mesh", mesh)
+
+    @property
+    def lower_bounds(self) -> np.ndarray:
+        return self._lower
+
+    @lower_bounds.setter
+    def lower_bounds(self, bounds):
+        a = _bounds("lower_bounds", bounds, self.mesh.n_cells)
+        object.__setattr__(self, "_lower", a)
+
+    @property
+    def upper_bounds(self) -> np.ndarray:
+        return self._upper
+
+    @upper_bounds.setter
+    def upper_bounds(self, bounds):
+        a = _bounds("upper_bounds", bounds, self.mesh.n_cells)
+        if np.any(a <= self.lower_bounds):
+            raise ValueError("weight windows upper_bounds must exceed lower_bounds in every cell")
+        object.__setattr__(self, "_upper", a)
+
+    @property
+    def survival_ratio(self) -> float:
+        return self._survival
+
+    @survival_ratio.setter
+    def survival_ratio(self, v):
+        v = float(v)
+        ratio = np.min(self.upper_bounds / self.lower_bounds)
+        if not (math.isfinite(v) and 1.0 < v <= ratio):
+            raise ValueError(f"weight windows survival_ratio must be in (1, {ratio:g}] (the upper/lower ratio); "
+                             f"got {v}")
+        object.__setattr__(self, "_survival", v)
+
+    @property
+    def max_split(self) -> int:
+        return self._max_split
+
+    @max_split.setter
+    def max_split(self, v):
+        object.__setattr__(self, "_max_split", _integer("max_split", v, 2))
+
+    @property
+    def max_stack(self) -> int:
+        return self._max_stack
+
+    @max_stack.setter
+    def max_stack(self, v):
+        object.__setattr__(self, "_max_stack", _integer("max_stack", v, 1))
+
+    # ---- serialization, comparison, digest ----------------------------------------------------
+    def to_dict(self) -> dict:
+        """JSON-safe description (bounds as lists of floats; exact: ``repr`` round-trips floats)."""
+        return {"mesh": self.mesh.to_dict(), "lower_bounds": [float(v) for v in self.lower_bounds],
+                "upper_bounds": [float(v) for v in self.upper_bounds], "survival_ratio": self.survival_ratio,
+                "max_split": self.max_split, "max_stack": self.max_stack}
+
+    @classmethod
+    def from_dict(cls, d: dict, mesh_types: dict | None = None) -> "WeightWindows":
+        """Inverse of :meth:`to_dict`; ``mesh_types`` maps a mesh kind to its class (default: the
+        registered techniques' meshes, :func:`montecarlo.variance.mesh_types`)."""
+        if mesh_types is None:
+            from . import mesh_types as registered
+
+            mesh_types = registered()
+        kind = d["mesh"].get("kind")
+        if kind not in mesh_types:
+            raise ValueError(f"weight windows mesh kind must be one of {sorted(mesh_types)}; got {kind!r}")
+        return cls(mesh_types[kind].from_dict(d["mesh"]), d["lower_bounds"], upper_bounds=d["upper_bounds"],
+                   survival_ratio=d["survival_ratio"], max_split=d["max_split"], max_stack=d["max_stack"])
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, WeightWindows) and self.to_dict() == other.to_dict()
+
+    def __hash__(self):
+        return hash(self.digest())
+
+    def digest(self) -> str:
+        """First 16 hex digits of the SHA-256 of the canonical JSON of :meth:`to_dict`."""
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+    def __repr__(self) -> str:
+        return (f"WeightWindows(mesh={self.mesh!r}, cells={self.mesh.n_cells}, survival_ratio={self.survival_ratio:g}, "
+                f"max_split={self.max_split}, max_stack={self.max_stack}, digest={self.digest()})")
+
+    def vector(self) -> np.ndarray:
+        """The kernel vector (module docstring)."""
+        n = self.mesh.n_cells
+        v = np.zeros(V_HEADER + 2 * n)
+        v[V_KIND] = MESH_KINDS[self.mesh.kind]
+        v[V_SURVIVAL] = self.survival_ratio
+        v[V_MAX_SPLIT] = self.max_split
+        v[V_STACK] = self.max_stack
+        v[V_CELLS] = n
+        par = self.mesh.parameters()
+        v[V_MESH:V_MESH + len(par)] = par
+        v[V_HEADER:V_HEADER + n] = self.lower_bounds
+        v[V_HEADER + n:] = self.upper_bounds
+        return v
+
+
+class WindowGenerator:
+    """Makes :class:`WeightWindows` for a scene by a named method (after ``openmc.WeightWindowGenerator``).
+
+    ``method`` is one of :meth:`methods` (each technique module registers its own with
+    :meth:`register`); ``options`` are that method's keyword arguments. :meth:`generate` returns
+    the windows for a medium and its tallies.
+    """
+
+    _methods: dict = {}
+
+    def __init__(self, method: str, **options):
+        if method not in self._methods:
+            raise ValueError(f"window generator method must be one of {sorted(self._methods)}; got {method!r}")
+        self.method = method
+        self.options = dict(options)
+
+    @classmethod
+    def register(cls, name: str, make) -> None:
+        """Register ``make(medium, tallies, **options) -> WeightWindows`` as method ``name``."""
+        cls._methods[name] = make
+
+    @classmethod
+    def methods(cls) -> list[str]:
+        return sorted(cls._methods)
+
+    def generate(self, medium, tallies) -> WeightWindows:
+        return self._methods[self.method](medium, tallies, **self.options)
+
+
+def _bounds(name, bounds, n) -> np.ndarray:
+    a = np.array(bounds, dtype=np.float64, copy=True).reshape(-1)
+    if a.shape != (n,):
+        raise ValueError(f"weight windows {name} must have one value per mesh cell ({n}); got {a.size}")
+    if not (np.all(np.isfinite(a)) and np.all(a > 0)):
+        raise ValueError(f"weight windows {name} must be finite and > 0")
+    a.flags.writeable = False
+    return a
+
+
+def _integer(name, v, lo) -> int:
+    if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) or (isinstance(v, float) and v.is_integer())):
+        raise ValueError(f"weight windows {name} must be an integer >= {lo}; got {v!r}")
+    if int(v) < lo:
+        raise ValueError(f"weight windows {name} must be an integer >= {lo}; got {v}")
+    return int(v)
+
+
+@njit(cache=True, inline="always")
+def apply_window(w, lower, upper, survival, max_split, room, rng):
+    """Split or roulette a photon of weight ``w`` against its window [``lower``, ``upper``].
+
+    Returns ``(copies, weight, balance)``:
+
+    * ``w > upper``: ``copies = min(floor(w / survival), max_split)`` tracks of weight
+      ``w / copies`` (the caller launches ``copies - 1`` of them from the stack); no split when
+      more than ``room`` copies would be needed (``copies = 1``);
+    * ``w < lower``: Russian roulette, survival with probability ``w / survival`` at weight
+      ``survival`` (``copies = 1``, ``balance = -(survival - w)``), else ``copies = 0`` and
+      ``balance = w``, the weight the roulette removed;
+    * otherwise the photon goes on unchanged.
+
+    ``balance`` is what the caller books as absorbed by roulette (a mean-zero correction, kept
+    apart as ``roulette``). Unbiased: weight is conserved exactly by a split and in expectation by
+    the roulette.
+    """
+    if w > upper:
+        n = min(int(w / survival), max_split)
+        if n <= room:
+            return n, w / n, 0.0
+        return 1, w, 0.0
+    if w < lower:
+        if uniform(rng) * survival < w:
+            return 1, survival, -(survival - w)
+        return 0, 0.0, w
+    return 1, w, 0.0
