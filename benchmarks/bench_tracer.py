@@ -5,6 +5,16 @@
     .venv/bin/python benchmarks/bench_tracer.py --study        # time to 1% in every plane bin to |x| = 16
     .venv/bin/python benchmarks/bench_tracer.py --tally        # plane tallies: speed, threads, FOM table
     .venv/bin/python benchmarks/bench_tracer.py --all
+    .venv/bin/python benchmarks/bench_tracer.py --against DIR  # kernel events/s against another copy
+
+Against (issue 15): the transport kernel alone (``trace_batches``, 64 batches in one parallel
+call, 2 threads) of this code and of another copy of the ``montecarlo`` package, imported from
+``DIR`` under the package name ``DIR``'s last part (e.g. a ``git archive`` of an older commit's
+``montecarlo/`` renamed ``montecarlo_base``), alternated in one run, best of ``--repeat``; at
+(sigma_s, sigma_a, g, eta, theta_i) = (1, 0.01, 0, 1, 45) with only the total, with the default
+NEE mixture, and with the NEE mixture and lateral splitting. Both copies trace the same photons
+(same streams), so the ratio of events/s is the ratio of times; the scattering counts are
+checked equal.
 
 Throughput: photons/s and scattering events/s for (a) sigma_s = 1, sigma_a = 0.01, g = 0, eta = 1
 and (b) sigma_s = 10, sigma_a = 0.01, g = 0.9, eta = 1.4, both at theta_i = 0, with only the total
@@ -273,12 +283,71 @@ def tally_fom(scale: float) -> None:
                       f"{r.stats['scatterings'] / cpu:8.3g} {far:9.3g} {every:9.3g}", flush=True)
 
 
+def _kernel_vectors(mc, medium, theta, spec, split):
+    """(p, tg, wp) of package ``mc`` (this code or an older copy of it) for a kernel-alone run."""
+    p = mc.kernel.launch_parameters(medium, theta, absorption=DEFAULTS["absorption"], boundary=DEFAULTS["boundary"],
+                                    w_min=DEFAULTS["w_min"], roulette_survival=DEFAULTS["roulette_survival"],
+                                    max_events=DEFAULTS["max_events"])
+    sim = sys.modules[mc.__name__ + ".simulate"]  # the module (the package's ``simulate`` is the function)
+    if hasattr(sim, "window_parameters"):  # before montecarlo.variance
+        wp = sim.window_parameters(sim.Splitting().resolve(medium, spec) if split else None)
+    else:
+        wp = mc.variance.Splitting().windows(medium, spec).vector() if split else mc.variance.off_vector()
+    return p, spec.geometry(), wp
+
+
+def against(path: str, repeat: int, scale: float) -> None:
+    """Kernel-alone events/s of this code against the package copy at ``path`` (module docstring)."""
+    import importlib
+
+    path = os.path.abspath(path)
+    sys.path.insert(0, os.path.dirname(path))
+    base = importlib.import_module(os.path.basename(path))
+    for sub in ("kernel", "simulate", "batches", "tallies", "rng"):
+        importlib.import_module(f"{base.__name__}.{sub}")
+    import montecarlo as here
+
+    for sub in ("kernel", "simulate", "variance"):
+        importlib.import_module(f"montecarlo.{sub}")
+    m = Medium(1.0, 0.01)
+    theta = 45.0
+    n = max(64 * 50, int(64_000 * scale)) // 64 * 64
+    grid = (-16.25, 16.25, 65)
+    cases = [("total only", lambda t: t.TallySpec(), False), ("NEE mixture", lambda t: t.TallySpec(
+        plane_nee=t.PlaneNEE(grid, 0.5)), False), ("NEE mixture + splitting", lambda t: t.TallySpec(
+            plane_nee=t.PlaneNEE(grid, 0.5)), True)]
+    th = min(2, numba.config.NUMBA_NUM_THREADS)
+    print(f"== kernel alone: this code against {path} (64 batches of {n // 64} photons, {th} threads, alternated, "
+          f"best of {repeat}; load average {os.getloadavg()}) ==")
+    for label, make, split in cases:
+        best = {}
+        events = {}
+        for rep in range(repeat + 1):  # the first pass compiles or loads the caches
+            pair = (("base", base), ("here", here))
+            for name, mc in (pair if rep % 2 else pair[::-1]):  # each goes first every other time
+                spec = make(mc.tallies)
+                p, tg, wp = _kernel_vectors(mc, m, theta, spec, split)
+                states = mc.rng.batch_states(2, 64)
+                counts = np.full(64, n // 64, dtype=np.int64)
+                numba.set_num_threads(th)
+                t0 = time.perf_counter()
+                diag, _ = mc.batches.trace_batches(p, tg, wp, states, counts, spec.shapes())
+                t = time.perf_counter() - t0
+                events[name] = float(diag[:, mc.kernel.D_SCATTERINGS].sum())
+                if rep > 0:
+                    best[name] = min(best.get(name, math.inf), t)
+        same = "same events" if events["base"] == events["here"] else "EVENTS DIFFER"
+        print(f"  {label:26s} base {events['base'] / best['base']:9.3g} ev/s  here {events['here'] / best['here']:9.3g}"
+              f" ev/s  ratio here/base {best['base'] / best['here']:5.3f}  ({same})", flush=True)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--estimators", action="store_true")
     ap.add_argument("--study", action="store_true")
     ap.add_argument("--tally", action="store_true", help="plane tallies: speed, threads, FOM table")
     ap.add_argument("--all", action="store_true")
+    ap.add_argument("--against", metavar="DIR", help="kernel events/s against the montecarlo copy in DIR")
     ap.add_argument("--repeat", type=int, default=2, help="throughput repeats, best kept (2)")
     ap.add_argument("--scale", type=float, default=1.0, help="scale the photon counts (1.0)")
     ap.add_argument("--pilot", type=float, default=20.0, help="seconds per study pilot run (20)")
@@ -288,7 +357,9 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     t0 = time.time()
-    if a.all or not (a.estimators or a.study or a.tally):
+    if a.against:
+        against(a.against, a.repeat, a.scale)
+    elif a.all or not (a.estimators or a.study or a.tally):
         throughput(a.repeat, a.scale)
     if a.all or a.tally:
         tally_speed(a.repeat, a.scale)

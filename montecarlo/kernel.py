@@ -170,10 +170,14 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     nee_geo = nee_geometry(tg)
     windows = wp[V_KIND] != 0.0
     n_cells = int(wp[V_CELLS])
-    ww_survival = wp[V_SURVIVAL]
     ww_max_split = int(wp[V_MAX_SPLIT])
     stack_size = max(int(wp[V_STACK]), 1)
     stack = np.empty((stack_size, 8))
+    ww = np.empty((n_cells, 3))  # per cell: lower bound, upper bound, survival weight (absolute)
+    for c in range(n_cells):
+        ww[c, 0] = w0 * wp[V_HEADER + c]
+        ww[c, 1] = w0 * wp[V_HEADER + n_cells + c]
+        ww[c, 2] = ww[c, 0] * wp[V_SURVIVAL]
 
     escaped = 0.0
     absorbed = 0.0
@@ -261,9 +265,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                     # ---- weight window (hook "collision"): split a heavy photon, roulette a light one
                     if windows:
                         cell = collision_window(x, y, z, ux, uy, uz, wp)
-                        lower = w0 * wp[V_HEADER + cell]
-                        upper = w0 * wp[V_HEADER + n_cells + cell]
-                        ncopy, w, balance = apply_window(w, lower, upper, lower * ww_survival, ww_max_split,
+                        ncopy, w, balance = apply_window(w, ww[cell, 0], ww[cell, 1], ww[cell, 2], ww_max_split,
                                                          stack_size - sp + 1, rng)
                         if ncopy == 0:
                             absorbed += balance

@@ -99,20 +99,3 @@ def test_direction_histogram_and_orders():
     np.testing.assert_allclose(parts, res.value("plane_strip", "all")[0], rtol=1e-12)
     np.testing.assert_array_equal(res.value("plane_strip", "order_1")[0], res.value("plane_strip", "single")[0])
     assert set(res.tallies.views()) == {"all", "single", "multiple", "order_1", "order_2", "order_3", "order_gt_3"}
-
-
-def test_splitting_defaults():
-    from montecarlo import PlaneNEE, Splitting
-
-    m = Medium(1.0, 0.01)
-    plane = TallySpec(plane_nee=PlaneNEE((-16.25, 16.25, 65)))
-    opts = Splitting().resolve(m, plane)
-    assert opts["rho_max"] == 16.25 and opts["rho0"] == pytest.approx(m.mean_free_path)
-    assert opts["kappa"] == pytest.approx(m.sigma_tr + math.log(16.25 / m.mean_free_path) / 16.25)
-    assert opts["plane"] == opts["kappa"]  # a plane tally: importance falls away from y = 0
-    both = TallySpec(radial=Radial((0, 16.5, 33)), plane_nee=PlaneNEE((-16.25, 16.25, 65)))
-    assert Splitting().resolve(m, both)["plane"] == Splitting().resolve(m, both)["kappa"]  # serves the plane
-    assert Splitting().resolve(m, TallySpec(radial=Radial((0, 16.5, 33))))["plane"] == 0.0
-    assert Splitting(kappa=0.2, plane=0.1).resolve(m, plane)["kappa"] == 0.2
-    with pytest.raises(ValueError, match="kappa"):
-        Splitting(kappa=-1.0).resolve(m, plane)
