@@ -78,7 +78,7 @@ def _compare_csv(path: str, ref) -> int:
         print("  stated in file    nothing (a '# sigma_s=.. sigma_a=.. g=.. eta=.. theta_i=..' comment line would be "
               "checked against the scene)")
     print("  bin averages      Akima interpolation in log Rd along each line (PCHIP in Rd where a value <= 0), "
-          "8 x 4 Gauss-Legendre nodes per bin "
+          "averaged by the adaptive cubature of the models (to 1e-3 or 0.2 of the reference's standard error) "
           f"(x bin x strip |y| <= {0.5 * ref.strip_width:g}), as for the models")
     if lines == 1 and ref.scene.theta_i > 0:
         print(f"  note              one line at y = 0: across the strip the curve is taken as radially symmetric, "

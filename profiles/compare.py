@@ -5,7 +5,9 @@ relative standard error under ``max_rel_stderr`` (5%), is not flagged as heavy-t
 (:func:`montecarlo.precision.heavy_tail`), and whose |x| lies in ``x_range`` (default [0.5, 16]
 mean free paths); reported as max and RMS relative error, plus the relative error of
 the total. Model curves are compared as *bin averages* over the same rectangles the tracer
-scores (x bin × strip), by Gauss-Legendre quadrature, so no binning bias enters the metric.
+scores (x bin × strip), converged by the adaptive cubature of :mod:`profiles.bin_average` to
+max(1e-3 relative, 0.2 of the reference's standard error) in every bin, so neither a binning
+bias nor a quadrature error enters the metric.
 """
 
 from __future__ import annotations
@@ -15,9 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bin_average import RTOL, SE_FRAC, BinAverages, bin_averages
 from .store import Reference
 
-__all__ = ["Comparison", "compare", "model_curve", "model_total", "compare_model", "reference_order"]
+__all__ = ["Comparison", "compare", "model_curve", "model_bin_averages", "model_total", "compare_model",
+           "reference_order"]
 
 
 @dataclass(frozen=True)
@@ -71,17 +75,24 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
     return Comparison(mx, rms, terr, int(use.sum()), tuple(x_range), rel, seconds)
 
 
-def model_curve(model, reference: Reference, nx: int = 8, ny: int = 4) -> np.ndarray:
-    """Bin averages of ``model``'s Rd over the reference's rectangles (x bin × strip)."""
+def model_bin_averages(model, reference: Reference, order: str | None = None, rtol: float = RTOL,
+                       se_frac: float = SE_FRAC) -> BinAverages:
+    """Bin averages of ``model``'s Rd over the reference's rectangles (x bin × strip), each to
+    max(``rtol`` relative, ``se_frac`` of the reference's standard error of the bin), by
+    :func:`profiles.bin_average.bin_averages`. ``order`` is the reference view whose standard
+    errors set the tolerance (default :func:`reference_order` of the model, ``"all"`` for an
+    object without ``orders``)."""
     sc = reference.scene
-    e = reference.x_edges
-    tx, wx = np.polynomial.legendre.leggauss(nx)
-    ty, wy = np.polynomial.legendre.leggauss(ny)
-    half = 0.5 * (e[1:] - e[:-1])
-    xs = (e[:-1, None] + half[:, None] * (tx + 1.0))  # (bins, nx)
-    ys = 0.5 * reference.strip_width * ty  # (ny,)
-    vals = model.rd(sc.medium, xs[:, :, None], ys[None, None, :], sc.theta_i)
-    return np.einsum("bij,i,j->b", vals, wx, wy) / 4.0
+    order = order or (reference_order(model) if hasattr(model, "orders") else "all")
+    _, _, err = reference.profile(order)
+    return bin_averages(lambda x, y: model.rd(sc.medium, x, y, sc.theta_i), reference.x_edges,
+                        0.5 * reference.strip_width, stderr=err, rtol=rtol, se_frac=se_frac)
+
+
+def model_curve(model, reference: Reference, order: str | None = None, rtol: float = RTOL,
+                se_frac: float = SE_FRAC) -> np.ndarray:
+    """The values of :func:`model_bin_averages`: one converged bin average per reference bin."""
+    return model_bin_averages(model, reference, order, rtol, se_frac).values
 
 
 def model_total(model, reference: Reference) -> float:
@@ -110,4 +121,5 @@ def compare_model(model, reference: Reference, with_total: bool = True, **kwargs
     seconds = time.perf_counter() - t0
     kwargs.setdefault("order", reference_order(model))
     total = model_total(model, reference) if (with_total or model.has_total) else None
-    return compare(model_curve(model, reference), reference, total=total, seconds=seconds, **kwargs)
+    curve = model_curve(model, reference, order=kwargs["order"])
+    return compare(curve, reference, total=total, seconds=seconds, **kwargs)

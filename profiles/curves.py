@@ -20,8 +20,8 @@ interpolated by Akima's piecewise cubic in log Rd (in Rd, monotone PCHIP, for a 
 <= 0). Across the strip, the y = 0 line is extended as a function of the signed distance
 s = sign(x) sqrt(x² + y²) from the entry point, Rd(x, y) ≈ Rd0(s), which is exact for a radial
 curve; further lines correct it by their ratio Rd(x, y_j) / Rd0(s_j), interpolated linearly in
-y² (in log, where positive). The bin average is then :func:`profiles.model_curve`'s
-Gauss-Legendre quadrature (8 nodes in x, 4 in y per bin), the same one the built-in models get.
+y² (in log, where positive). The bin average is then :func:`profiles.model_curve`'s adaptive
+cubature (:mod:`profiles.bin_average`), the same one the built-in models get.
 Each line must cover the x edges of every compared bin, with at least one point per bin width.
 """
 
