@@ -156,3 +156,29 @@ def test_splitting_defaults():
         Splitting(kappa=-1.0).resolve(m, plane)
     with pytest.raises(ValueError, match="max_level"):
         Splitting(max_level=61).resolve(m, plane)
+
+
+@pytest.mark.parametrize("extra, word", [
+    (["--variance", "guessing"], "--variance"),
+    (["--variance", "splitting", "--split"], "--split"),
+])
+def test_trace_rejects_a_bad_variance_option_in_one_line(extra, word, tmp_path, capsys):
+    from bssrdf_ref.cli import main
+
+    code = main(["trace", "--sigma-s", "1", "--sigma-a", "0.1", "--photons", "6400", "--quiet", "--output", str(tmp_path / "r.npz"),
+                 *extra])
+    out, err = capsys.readouterr()
+    assert code == 2 and len(err.strip().splitlines()) == 1 and word in err, err
+    assert not (tmp_path / "r.npz").exists()
+
+
+def test_trace_records_the_technique_asked_for(tmp_path, capsys):
+    from bssrdf_ref.cli import main
+    from montecarlo import Result
+
+    for flag, want in ((["--variance", "none"], None), (["--split"], "splitting"), ([], "splitting")):
+        path = tmp_path / f"r{len(flag)}{want}.npz"
+        assert main(["trace", "--sigma-s", "1", "--sigma-a", "0.1", "--photons", "3200", "--batches", "32", "--grid", "-2.25:2.25:9",
+                     "--quiet", "--output", str(path), *flag]) == 0
+        rec = Result.load(path).options["variance"]
+        assert (rec and rec["method"]) == want

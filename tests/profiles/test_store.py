@@ -145,6 +145,15 @@ def test_a_scene_with_a_target(tmp_path, monkeypatch):
         scenes_mod._load.cache_clear()
         with pytest.raises(ValueError, match="does not match scene 'tiny-t'.*target"):
             profiles.load("tiny-t", data)
+        for changed in ('variance = "none"', 'variance = { method = "splitting", kappa = 0.5 }'):
+            cat.write_text(TARGETED.replace('variance = "splitting"', changed))
+            scenes_mod._load.cache_clear()
+            with pytest.raises(ValueError, match="does not match scene 'tiny-t'.*variance"):
+                profiles.load("tiny-t", data)
+        cat.write_text(TARGETED.replace('variance = "splitting"', 'variance = "magic"'))
+        scenes_mod._load.cache_clear()
+        with pytest.raises(ValueError, match="scene tiny-t: variance"):
+            profiles.scenes()
         cat.write_text(TARGETED.replace("target = { error = 0.05, fraction = 0.9, x_min = 0.5 }",
                                         "target = { error = 0.05, reach = 3 }"))
         scenes_mod._load.cache_clear()
