@@ -4,7 +4,8 @@ Per-bin relative error (curve - reference)/reference, restricted to bins whose r
 relative standard error under ``max_rel_stderr`` (5%), is not flagged as heavy-tailed
 (:func:`montecarlo.precision.heavy_tail`), and whose |x| lies in ``x_range`` (default [0.5, 16]
 mean free paths); reported as max and RMS relative error, plus the relative error of
-the total. Model curves are compared as *bin averages* over the same rectangles the tracer
+the total. A compared bin where the curve is NaN or infinite is never dropped: its relative
+error is +inf (max and RMS become inf) and its x is listed in ``Comparison.nonfinite_x``. Model curves are compared as *bin averages* over the same rectangles the tracer
 scores (x bin × strip), by Gauss-Legendre quadrature, so no binning bias enters the metric.
 """
 
@@ -29,13 +30,14 @@ class Comparison:
     total_rel_error: float | None
     bins: int
     x_range: tuple[float, float]
-    rel_error: np.ndarray  # per bin, NaN where the bin is not used
+    rel_error: np.ndarray  # per bin, NaN where the bin is not used, +-inf where the curve is not finite
     seconds: float | None = None  # evaluation time of the curve, where measured
+    nonfinite_x: tuple[float, ...] = ()  # x of the compared bins where the curve is NaN or infinite
 
     def as_dict(self) -> dict:
         return {"max_rel_error": self.max_rel_error, "rms_rel_error": self.rms_rel_error,
                 "total_rel_error": self.total_rel_error, "bins": self.bins, "x_range": list(self.x_range),
-                "seconds": self.seconds}
+                "seconds": self.seconds, "nonfinite_x": list(self.nonfinite_x)}
 
 
 def compare(curve, reference: Reference, total: float | None = None, x_range=(0.5, 16.0),
@@ -62,13 +64,15 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
     use = (ax >= x_range[0]) & (ax <= x_range[1]) & (rel_se < max_rel_stderr) & ~flagged
     if curve_bins is not None:
         use &= np.asarray(curve_bins, dtype=bool)
-    rel = np.where(use, rel, np.nan)
+    bad = use & ~np.isfinite(curve)
+    rel = np.where(use, np.where(bad, np.inf, rel), np.nan)  # a NaN curve bin is an unbounded error
     if use.any():
-        mx, rms = float(np.nanmax(np.abs(rel))), float(np.sqrt(np.nanmean(rel**2)))
+        mx, rms = float(np.max(np.abs(rel[use]))), float(np.sqrt(np.mean(rel[use] ** 2)))
     else:
         mx = rms = float("nan")
     terr = None if total is None else float(total / reference.result.total(order)[0] - 1.0)
-    return Comparison(mx, rms, terr, int(use.sum()), tuple(x_range), rel, seconds)
+    return Comparison(mx, rms, terr, int(use.sum()), tuple(x_range), rel, seconds,
+                      tuple(float(v) for v in x[bad]))
 
 
 def model_curve(model, reference: Reference, nx: int = 8, ny: int = 4) -> np.ndarray:

@@ -1,10 +1,17 @@
-"""Per-(model, regime) tolerances on the max and RMS relative error against the stored references
-(issue 4), kept in ``profiles/tolerances.toml``.
+"""Tolerances of the models against the stored references (issue 4, issue 18).
 
-Each tolerance is the measured worst case over the regime's stored scenes plus a stated margin
-(``MARGIN_REL`` of the measured value plus ``MARGIN_ABS``), with a line on why the model errs
-there. ``python -m profiles.tolerances`` measures the errors and prints them;
-``--write`` rewrites the file (keeping the reasons already written).
+Two things are kept beside this module:
+
+- ``profiles/tolerances-scenes.npz``: the *record* of every (scene, model) pair in the model's
+  domain: the per-bin relative errors of the model's bin averages on the compared bins, and the
+  reference's relative standard error in each of them. :func:`check` holds a model's errors now
+  against its record with a margin derived from the reference's own noise, so a broken model
+  fails while a reference regenerated with new noise fails only at the rate ``ALPHA_PAIR``.
+- ``profiles/tolerances.toml``: a summary for people: the worst max and RMS relative error per
+  (model, regime) with a line on why the model errs there (no test reads it as a bound).
+
+``python -m profiles.tolerances`` measures and prints the summary; ``--write`` rewrites both
+files (keeping the reasons already written).
 """
 
 from __future__ import annotations
@@ -16,28 +23,41 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from bssrdf_ref.models import DomainWarning, all_models
+import numpy as np
+from scipy import stats
+
+from bssrdf_ref.models import DomainWarning, Model, builtin_model_names, get_model
 
 from .catalogue import scenes
-from .compare import compare_model
-from .store import DATA_DIR, load
+from .compare import Comparison, compare_model, reference_order
+from .store import DATA_DIR, Reference, load
 
-__all__ = ["TOLERANCES", "MARGIN_REL", "MARGIN_ABS", "Tolerance", "tolerances", "measure", "in_domain"]
+__all__ = ["TOLERANCES", "RECORDS", "ALPHA_PAIR", "BIN_AVERAGE_ACCURACY", "Tolerance", "Record", "Drift",
+           "tolerances", "in_domain", "pair_comparison", "record_of", "records", "write_records", "drift", "drift_of",
+           "check", "nonfinite_message", "measure", "builtin_models", "MUTATIONS", "Mutant"]
 
 TOLERANCES = Path(__file__).with_name("tolerances.toml")
-MARGIN_REL = 0.10
-MARGIN_ABS = 0.02
+RECORDS = Path(__file__).with_name("tolerances-scenes.npz")
+
+#: false-failure rate of :func:`check` for one (scene, model) pair when the scene's reference is
+#: regenerated with new noise: half to the chi-square, half to the weighted mean shift
+ALPHA_PAIR = 1e-6
+#: relative accuracy of one bin average (profiles.compare.model_curve), as issue 18 states it;
+#: enters the margin of both the recorded and the current value
+BIN_AVERAGE_ACCURACY = 1e-3
 
 
 @dataclass(frozen=True)
 class Tolerance:
+    """A (model, regime) line of the summary: the worst max and RMS relative error measured."""
+
     max_rel_error: float
     rms_rel_error: float
     reason: str
 
 
 def tolerances(path: Path | str = TOLERANCES) -> dict[tuple[str, str], Tolerance]:
-    """(model, regime) -> Tolerance, from the TOML file."""
+    """(model, regime) -> Tolerance, from the TOML summary."""
     with open(path, "rb") as fh:
         doc = tomllib.load(fh)
     out = {}
@@ -52,29 +72,215 @@ def in_domain(model, sc) -> bool:
     return not model.domain_issues(sc.medium, sc.theta_i)
 
 
-def measure(data_dir: Path | str = DATA_DIR, models=None) -> dict[tuple[str, str], dict]:
-    """Worst max/RMS relative error per (model, regime) over the stored, in-domain scenes."""
-    models = all_models() if models is None else models
-    worst: dict[tuple[str, str], dict] = {}
+def pair_comparison(model, ref: Reference) -> Comparison:
+    """The model's bin averages against the scene's reference (:func:`profiles.compare_model`,
+    without a plane-integrated total), domain warnings silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DomainWarning)
+        return compare_model(model, ref, with_total=False)
+
+
+def _ref_rel_se(ref: Reference, order: str) -> np.ndarray:
+    _, rd, err = ref.profile(order)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(rd > 0, err / rd, np.inf)
+
+
+@dataclass(frozen=True)
+class Record:
+    """What was measured for one model on one scene: the compared ``bins`` (indices into the
+    reference's x bins), the model's relative error in each (``rel_error``) and the reference's
+    relative standard error there (``ref_rel_se``)."""
+
+    bins: np.ndarray
+    rel_error: np.ndarray
+    ref_rel_se: np.ndarray
+
+
+def record_of(model, ref: Reference, c: Comparison | None = None) -> Record:
+    """The record of ``model`` on ``ref`` (``c``: its comparison, when already computed)."""
+    c = pair_comparison(model, ref) if c is None else c
+    if c.nonfinite_x:
+        raise ValueError(nonfinite_message(model.name, ref.scene.name, c))
+    bins = np.flatnonzero(np.isfinite(c.rel_error))
+    return Record(bins, c.rel_error[bins], _ref_rel_se(ref, reference_order(model))[bins])
+
+
+def write_records(recs: dict[tuple[str, str], Record], path: Path | str = RECORDS) -> None:
+    """Store records ((scene, model) -> Record) in one compressed npz: the pairs' names, their
+    slices, and the concatenated bins (int16), errors (float64) and standard errors (float32)."""
+    keys = sorted(recs)
+    n = np.cumsum([0] + [recs[k].bins.size for k in keys])
+    cat = (lambda f, dt: np.concatenate([np.asarray(f(recs[k]), dtype=dt) for k in keys])) if keys else \
+        (lambda f, dt: np.zeros(0, dtype=dt))
+    np.savez_compressed(path, scene=np.array([k[0] for k in keys]), model=np.array([k[1] for k in keys]),
+                        start=n[:-1].astype(np.int32), stop=n[1:].astype(np.int32),
+                        bins=cat(lambda r: r.bins, np.int16), rel_error=cat(lambda r: r.rel_error, np.float64),
+                        ref_rel_se=cat(lambda r: r.ref_rel_se, np.float32))
+
+
+def records(path: Path | str = RECORDS) -> dict[tuple[str, str], Record]:
+    """(scene, model) -> Record, as :func:`write_records` stored them."""
+    with np.load(path) as z:
+        d = {k: z[k] for k in z.files}
+    return {(str(s), str(m)): Record(d["bins"][a:b].astype(np.intp), d["rel_error"][a:b],
+                                     d["ref_rel_se"][a:b].astype(np.float64))
+            for s, m, a, b in zip(d["scene"], d["model"], d["start"], d["stop"])}
+
+
+@dataclass(frozen=True)
+class Drift:
+    """How far a model's errors moved from their record, in units of the noise allowed.
+
+    ``chi2`` over the ``bins`` compared both then and now, of z = (r_now - r_rec) / sigma with
+    sigma = (1 + r_rec) sqrt(s_rec² + s_now² + 2 a²) (s: the reference's relative standard
+    errors, a: ``BIN_AVERAGE_ACCURACY``); ``shift``: the inverse-variance weighted mean of
+    (r_now - r_rec)/(1 + r_rec) over its standard error (the test for a change of scale).
+    """
+
+    bins: int
+    chi2: float
+    shift: float
+    worst_x: float  # x of the bin with the largest |z|
+    alpha: float
+
+    @property
+    def chi2_limit(self) -> float:
+        return float(stats.chi2.isf(self.alpha / 2, self.bins)) if self.bins else math.inf
+
+    @property
+    def shift_limit(self) -> float:
+        return float(stats.norm.isf(self.alpha / 4))
+
+    @property
+    def ok(self) -> bool:
+        return self.bins > 0 and self.chi2 <= self.chi2_limit and abs(self.shift) <= self.shift_limit
+
+    def describe(self) -> str:
+        return (f"chi2 {self.chi2:.1f} on {self.bins} bins (limit {self.chi2_limit:.1f}), mean shift "
+                f"{self.shift:+.1f} sigma (limit {self.shift_limit:.1f}), worst bin x = {self.worst_x:g}")
+
+
+def drift(rec: Record, c: Comparison, ref: Reference, order: str, alpha: float = ALPHA_PAIR) -> Drift:
+    """The :class:`Drift` of comparison ``c`` (now, on ``ref``) from the record ``rec``.
+
+    Regenerating the reference with new noise moves a bin's error by (1 + r)(eps_rec - eps_now),
+    eps the reference's relative errors; with Gaussian, honest standard errors the chi-square has
+    ``bins`` degrees of freedom and the shift is standard normal, so each limit is exceeded with
+    probability alpha / 2 (union bound: the pair fails with probability <= alpha)."""
+    keep = np.isfinite(c.rel_error)[rec.bins]
+    b = rec.bins[keep]
+    return drift_of(rec.rel_error[keep], rec.ref_rel_se[keep], c.rel_error[b], _ref_rel_se(ref, order)[b],
+                    ref.x[b], alpha)
+
+
+def drift_of(r0, s0, r1, s1, x, alpha: float = ALPHA_PAIR) -> Drift:
+    """The :class:`Drift` of per-bin relative errors ``r1`` (reference relative standard errors
+    ``s1``) from ``r0`` (``s0``), on bins at ``x``."""
+    r0, s0, r1, s1, x = (np.asarray(v, dtype=float) for v in (r0, s0, r1, s1, x))
+    if r0.size == 0:
+        return Drift(0, math.nan, math.nan, math.nan, alpha)
+    tau = np.sqrt(s0**2 + s1**2 + 2 * BIN_AVERAGE_ACCURACY**2)
+    scale = np.where(1 + r0 > 0, 1 + r0, 1 + r1)  # the model's value over the reference's
+    d = r1 - r0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(d == 0, 0.0, d / scale)  # a model at 0 then and now has not moved
+    z = u / tau
+    w = 1 / tau**2
+    shift = float(np.sum(u * w) / np.sqrt(np.sum(w)))
+    return Drift(int(r0.size), float(np.sum(z * z)), shift, float(x[np.argmax(np.abs(z))]), alpha)
+
+
+def nonfinite_message(model: str, scene: str, c: Comparison) -> str:
+    xs = ", ".join(f"{v:g}" for v in c.nonfinite_x[:8]) + (", ..." if len(c.nonfinite_x) > 8 else "")
+    return f"{model} on {scene}: curve is NaN or infinite in {len(c.nonfinite_x)} compared bins, at x = {xs}"
+
+
+def check(model, ref: Reference, rec: Record | None, c: Comparison | None = None) -> str | None:
+    """None when ``model`` on ``ref`` stays within its record's noise; else why it fails: a
+    non-finite curve in a compared bin (naming the bins), no record, or a :class:`Drift` beyond
+    its limits."""
+    c = pair_comparison(model, ref) if c is None else c
+    where = f"{model.name} on {ref.scene.name}"
+    if c.nonfinite_x:
+        return nonfinite_message(model.name, ref.scene.name, c)
+    if rec is None:
+        return f"{where}: no record in {RECORDS.name} (python -m profiles.tolerances --write)"
+    if rec.bins.size == 0 and c.bins == 0:
+        return None
+    dr = drift(rec, c, ref, reference_order(model))
+    if dr.bins == 0:
+        return f"{where}: none of the {rec.bins.size} recorded bins is compared now ({c.bins} are)"
+    return None if dr.ok else f"{where} moved from its record: {dr.describe()}"
+
+
+def builtin_models() -> list[Model]:
+    """The built-in models (plug-ins are not recorded)."""
+    return [get_model(n) for n in builtin_model_names()]
+
+
+def measure(data_dir: Path | str = DATA_DIR, models=None) -> dict[tuple[str, str], Record]:
+    """The record of every stored scene and every model in its domain: (scene, model) -> Record."""
+    models = builtin_models() if models is None else models
+    out = {}
     for name, sc in scenes().items():
         try:
             ref = load(name, data_dir)
         except ValueError:
             continue
         for m in models:
-            if not in_domain(m, sc):
-                continue
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", DomainWarning)
-                c = compare_model(m, ref, with_total=False)
-            if c.bins == 0 or not math.isfinite(c.max_rel_error):
-                continue
-            w = worst.setdefault((m.name, sc.regime), {"max": 0.0, "rms": 0.0, "scene_max": "", "scenes": 0})
-            w["scenes"] += 1
-            if c.max_rel_error > w["max"]:
-                w["max"], w["scene_max"] = c.max_rel_error, name
-            w["rms"] = max(w["rms"], c.rms_rel_error)
+            if in_domain(m, sc):
+                out[(name, m.name)] = record_of(m, ref)
+    return out
+
+
+def summary(recs: dict[tuple[str, str], Record]) -> dict[tuple[str, str], dict]:
+    """Worst max and RMS relative error per (model, regime), over the recorded scenes."""
+    cat = scenes()
+    worst: dict[tuple[str, str], dict] = {}
+    for (name, model), r in sorted(recs.items()):
+        if r.bins.size == 0:
+            continue
+        mx, rms = float(np.max(np.abs(r.rel_error))), float(np.sqrt(np.mean(r.rel_error**2)))
+        w = worst.setdefault((model, cat[name].regime), {"max": 0.0, "rms": 0.0, "scene_max": "", "scenes": 0})
+        w["scenes"] += 1
+        if mx > w["max"]:
+            w["max"], w["scene_max"] = mx, name
+        w["rms"] = max(w["rms"], rms)
     return worst
+
+
+#: the breakages :func:`check` must catch (issue 18): name -> what the mutant returns
+MUTATIONS = {
+    "x0.9": "the model's Rd scaled by 0.9",
+    "x1.5": "the model's Rd scaled by 1.5",
+    "forward-zero": "the model's Rd, set to 0 on the forward half x > 0",
+    "nan-bins": "the model's Rd, NaN in every other x bin of the reference",
+}
+
+
+class Mutant(Model):
+    """``base`` broken as ``MUTATIONS[kind]`` says; ``x_edges``: the bins of ``nan-bins``."""
+
+    def __init__(self, base: Model, kind: str, x_edges=None):
+        if kind not in MUTATIONS:
+            raise ValueError(f"kind must be one of {', '.join(MUTATIONS)}; got {kind!r}")
+        if kind == "nan-bins" and x_edges is None:
+            raise ValueError("x_edges must be given for kind 'nan-bins'")
+        self.base, self.kind, self.x_edges = base, kind, None if x_edges is None else np.asarray(x_edges)
+        self.name, self.label, self.orders = f"{base.name}~{kind}", f"{base.label} ({kind})", base.orders
+        self.directional = base.directional
+
+    def domain_issues(self, medium, theta_i=0.0):
+        return self.base.domain_issues(medium, theta_i)
+
+    def _rd(self, medium, x, y, theta_i):
+        v = self.base.rd(medium, x, y, theta_i)
+        if self.kind == "nan-bins":
+            return np.where(np.searchsorted(self.x_edges, x) % 2 == 0, np.nan, v)
+        if self.kind == "forward-zero":
+            return np.where(x > 0, 0.0, v)
+        return v * (0.9 if self.kind == "x0.9" else 1.5)
 
 
 #: why each model errs, by regime ("*" = any regime); the text written beside each tolerance
@@ -123,8 +329,8 @@ REASONS = {
         "low-albedo": "the memo's s(A) fit is loosest at low A, where single scattering shapes the profile",
     },
     "single-scattering": {
-        "*": "exact first-order term: differs only by the reference's noise and the bin-averaging quadrature near the beam",
-        "grazing": "exact first-order term; at grazing light the NEE bins near the beam are noisiest",
+        "*": "exact first-order term: differs by the reference's noise and the bin average's quadrature error near the beam",
+        "grazing": "exact first-order term; at grazing light the fixed-rule bin average misses the beam's ridge at x = 0.5-1 mfp (issue 18)",
     },
 }
 
@@ -134,17 +340,15 @@ def reason(model: str, regime: str) -> str:
     return r.get(regime, r.get("*", ""))
 
 
-def _with_margin(v: float) -> float:
-    return round(v * (1 + MARGIN_REL) + MARGIN_ABS, 3)
-
-
 def write(worst: dict, path: Path | str = TOLERANCES) -> None:
+    """Rewrite the TOML summary from :func:`summary` (keeping reasons already written)."""
     old = tolerances(path) if Path(path).exists() else {}
     lines = [
-        "# Tolerances of each model against the stored references, per regime (profiles/scenes.toml).",
-        f"# max/rms: the measured worst case over the regime's in-domain scenes x (1 + {MARGIN_REL}) + {MARGIN_ABS}",
-        "# (relative errors; bins with |x| in [0.5, 16] mean free paths and reference stderr < 5%).",
-        "# Measured by `python -m profiles.tolerances`; a model that gets worse fails tests/profiles.",
+        "# Errors of each model against the stored references, per regime (profiles/scenes.toml): a summary",
+        "# for people. max/rms: the worst max and worst RMS relative error over the regime's in-domain scenes",
+        "# (bins with |x| in [0.5, 16] mean free paths, reference stderr < 5%, not heavy-tailed).",
+        f"# The test holds every scene's per-bin errors against its record ({RECORDS.name}) instead:",
+        "# tests/profiles/test_tolerances.py. Measured by `python -m profiles.tolerances --write`.",
         "",
     ]
     for (model, regime), w in sorted(worst.items()):
@@ -152,23 +356,26 @@ def write(worst: dict, path: Path | str = TOLERANCES) -> None:
         text = kept.reason if kept and not kept.reason.startswith("TODO") else reason(model, regime)
         text = text or "TODO: why this model errs in this regime"
         lines += [f"[tolerance.{model}.{regime}]",
-                  f"max = {_with_margin(w['max'])}  # measured {w['max']:.4f} ({w['scene_max']}, {w['scenes']} scenes)",
-                  f"rms = {_with_margin(w['rms'])}  # measured {w['rms']:.4f}",
+                  f"max = {w['max']:.4f}  # {w['scene_max']}, {w['scenes']} scenes",
+                  f"rms = {w['rms']:.4f}",
                   f"reason = \"{text}\"", ""]
     Path(path).write_text("\n".join(lines))
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m profiles.tolerances", description=__doc__)
-    ap.add_argument("--write", action="store_true", help="rewrite profiles/tolerances.toml from the measurement")
+    ap.add_argument("--write", action="store_true",
+                    help=f"rewrite {RECORDS.name} (the per-scene records) and {TOLERANCES.name} (the summary)")
     args = ap.parse_args(argv)
-    worst = measure()
+    recs = measure()
+    worst = summary(recs)
     for (model, regime), w in sorted(worst.items()):
         print(f"{model:24s} {regime:12s} max {w['max']:8.4f} ({w['scene_max']})  rms {w['rms']:8.4f}  "
               f"[{w['scenes']} scenes]")
     if args.write:
+        write_records(recs)
         write(worst)
-        print(f"wrote {TOLERANCES}")
+        print(f"wrote {RECORDS} ({len(recs)} pairs, {RECORDS.stat().st_size / 1e3:.0f} kB) and {TOLERANCES}")
     return 0
 
 
