@@ -28,11 +28,12 @@ from scipy import stats
 
 from bssrdf_ref.models import DomainWarning, Model, builtin_model_names, get_model
 
+from .bin_average import RTOL, SE_FRAC
 from .catalogue import scenes
 from .compare import Comparison, compare_model, reference_order
 from .store import DATA_DIR, Reference, load
 
-__all__ = ["TOLERANCES", "RECORDS", "ALPHA_PAIR", "BIN_AVERAGE_ACCURACY", "Tolerance", "Record", "Drift",
+__all__ = ["TOLERANCES", "RECORDS", "ALPHA_PAIR", "bin_average_accuracy", "Tolerance", "Record", "Drift",
            "tolerances", "in_domain", "pair_comparison", "record_of", "records", "write_records", "drift", "drift_of",
            "check", "nonfinite_message", "measure", "builtin_models", "MUTATIONS", "Mutant"]
 
@@ -42,9 +43,15 @@ RECORDS = Path(__file__).with_name("tolerances-scenes.npz")
 #: false-failure rate of :func:`check` for one (scene, model) pair when the scene's reference is
 #: regenerated with new noise: half to the chi-square, half to the weighted mean shift
 ALPHA_PAIR = 1e-6
-#: relative accuracy of one bin average (profiles.compare.model_curve), as issue 18 states it;
-#: enters the margin of both the recorded and the current value
-BIN_AVERAGE_ACCURACY = 1e-3
+
+
+def bin_average_accuracy(ref_rel_se, model_over_ref):
+    """The stated relative accuracy of a model's bin average (:mod:`profiles.bin_average`):
+    max(RTOL, SE_FRAC se / model), with the reference's relative standard error ``ref_rel_se``
+    and the model's value over the reference's ``model_over_ref`` (1 + r)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.where(model_over_ref > 0, SE_FRAC * np.asarray(ref_rel_se) / model_over_ref, 0.0)
+    return np.maximum(RTOL, q)
 
 
 @dataclass(frozen=True)
@@ -133,8 +140,8 @@ class Drift:
     """How far a model's errors moved from their record, in units of the noise allowed.
 
     ``chi2`` over the ``bins`` compared both then and now, of z = (r_now - r_rec) / sigma with
-    sigma = (1 + r_rec) sqrt(s_rec² + s_now² + 2 a²) (s: the reference's relative standard
-    errors, a: ``BIN_AVERAGE_ACCURACY``); ``shift``: the inverse-variance weighted mean of
+    sigma = (1 + r_rec) sqrt(s_rec² + s_now² + a_rec² + a_now²) (s: the reference's relative
+    standard errors, a: :func:`bin_average_accuracy`); ``shift``: the inverse-variance weighted mean of
     (r_now - r_rec)/(1 + r_rec) over its standard error (the test for a change of scale).
     """
 
@@ -180,8 +187,8 @@ def drift_of(r0, s0, r1, s1, x, alpha: float = ALPHA_PAIR) -> Drift:
     r0, s0, r1, s1, x = (np.asarray(v, dtype=float) for v in (r0, s0, r1, s1, x))
     if r0.size == 0:
         return Drift(0, math.nan, math.nan, math.nan, alpha)
-    tau = np.sqrt(s0**2 + s1**2 + 2 * BIN_AVERAGE_ACCURACY**2)
     scale = np.where(1 + r0 > 0, 1 + r0, 1 + r1)  # the model's value over the reference's
+    tau = np.sqrt(s0**2 + s1**2 + bin_average_accuracy(s0, 1 + r0) ** 2 + bin_average_accuracy(s1, 1 + r1) ** 2)
     d = r1 - r0
     with np.errstate(divide="ignore", invalid="ignore"):
         u = np.where(d == 0, 0.0, d / scale)  # a model at 0 then and now has not moved

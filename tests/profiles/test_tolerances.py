@@ -21,7 +21,8 @@ from scipy import stats
 
 import profiles
 from bssrdf_ref.models import DomainWarning, get_model
-from profiles.tolerances import (ALPHA_PAIR, BIN_AVERAGE_ACCURACY, MUTATIONS, Mutant, builtin_models, check,
+from profiles.bin_average import BinAverageWarning
+from profiles.tolerances import (ALPHA_PAIR, MUTATIONS, bin_average_accuracy, Mutant, builtin_models, check,
                                  drift_of, in_domain, pair_comparison, records, tolerances)
 
 TOL = tolerances()
@@ -103,7 +104,8 @@ def test_models_keep_their_recorded_errors(name):
 def test_record_check_false_failure_rate_by_simulation():
     """Regenerating a reference, simulated: for every recorded pair the reference bins are drawn
     twice as T (1 + eps), eps ~ N(0, s) (s: the stored relative standard error, T the stored
-    value) and the model's bin averages twice as m (1 + delta), delta ~ N(0, BIN_AVERAGE_ACCURACY).
+    value) and the model's bin averages twice as m (1 + delta), delta ~ N(0, a), a the stated
+    accuracy of the bin average (:func:`profiles.tolerances.bin_average_accuracy`).
     At a test level alpha = 0.01 the two limits (alpha/2 each, correlated) fail a pair at a rate
     in [alpha/2, alpha]: over 1,069 pairs x 8 draws the count lies in that range widened by the
     binomial 1e-6 quantiles. Measured: 1.03% (0.35% with the bin averages held fixed)."""
@@ -113,7 +115,8 @@ def test_record_check_false_failure_rate_by_simulation():
         k = rec.bins.size
         for _ in range(draws):
             e0, e1 = rng.standard_normal((2, k)) * rec.ref_rel_se
-            m0, m1 = (1 + rec.rel_error) * (1 + BIN_AVERAGE_ACCURACY * rng.standard_normal((2, k)))
+            a = bin_average_accuracy(rec.ref_rel_se, 1 + rec.rel_error)
+            m0, m1 = (1 + rec.rel_error) * (1 + a * rng.standard_normal((2, k)))
             d = drift_of(m0 / (1 + e0) - 1, rec.ref_rel_se / (1 + e0), m1 / (1 + e1) - 1, rec.ref_rel_se / (1 + e1),
                          np.zeros(k), alpha)
             fails += not d.ok
@@ -174,14 +177,14 @@ def _single_params():
 @pytest.mark.parametrize("name", list(_single_params()))
 def test_single_scattering_matches_the_single_order_reference(name):
     """z = (model - reference) / sigma per compared bin, sigma² = se² + (a model)² (a: the bin
-    average's stated accuracy); the chi-square over the compared bins stays below its 1 - 1e-5
-    quantile."""
+    average's stated accuracy, max(1e-3, 0.2 se / model)); the chi-square over the compared bins
+    stays below its 1 - 1e-5 quantile."""
     ref = _ref(name)
     c = _comparison("single-scattering", name)
     _, rd, se = ref.profile("single")
     use = np.isfinite(c.rel_error)
     model = rd[use] * (1 + c.rel_error[use])
-    z = (model - rd[use]) / np.hypot(se[use], BIN_AVERAGE_ACCURACY * model)
+    z = (model - rd[use]) / np.hypot(se[use], bin_average_accuracy(se[use] / rd[use], 1 + c.rel_error[use]) * model)
     chi2, lim = float(np.sum(z * z)), float(stats.chi2.isf(ALPHA_SINGLE, use.sum()))
     worst = int(np.argmax(np.abs(z)))
     assert chi2 <= lim, (f"chi2 {chi2:.1f} > {lim:.1f} on {use.sum()} bins; worst z = {z[worst]:+.1f} "
@@ -210,7 +213,10 @@ def _catch_rate(model_name, kind, names):
             continue
         ref = _ref(name)
         n += 1
-        if not check(Mutant(model, kind, ref.x_edges), ref, RECORDS[(name, model_name)]):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BinAverageWarning)  # the NaN mutant's bins never converge
+            c = pair_comparison(Mutant(model, kind, ref.x_edges), ref)
+        if not check(get_model(model_name), ref, RECORDS[(name, model_name)], c):
             missed.append(name)
     return n, missed
 
