@@ -28,13 +28,12 @@ from scipy import stats
 
 from bssrdf_ref.models import DomainWarning, Model, builtin_model_names, get_model
 
-from .bin_average import RTOL, SE_FRAC
 from .catalogue import scenes
-from .compare import Comparison, compare_model, reference_order
+from .compare import Comparison, compare, model_bin_averages, reference_order
 from .store import DATA_DIR, Reference, load
 
-__all__ = ["TOLERANCES", "RECORDS", "ALPHA_PAIR", "bin_average_accuracy", "Tolerance", "Record", "Drift",
-           "tolerances", "in_domain", "pair_comparison", "record_of", "records", "write_records", "drift", "drift_of",
+__all__ = ["TOLERANCES", "RECORDS", "ALPHA_PAIR", "Measured", "Tolerance", "Record", "Drift",
+           "tolerances", "in_domain", "measure_pair", "record_of", "records", "write_records", "drift", "drift_of",
            "check", "nonfinite_message", "measure", "builtin_models", "MUTATIONS", "Mutant"]
 
 TOLERANCES = Path(__file__).with_name("tolerances.toml")
@@ -44,14 +43,6 @@ RECORDS = Path(__file__).with_name("tolerances-scenes.npz")
 #: regenerated with new noise: half to the chi-square, half to the weighted mean shift
 ALPHA_PAIR = 1e-6
 
-
-def bin_average_accuracy(ref_rel_se, model_over_ref):
-    """The stated relative accuracy of a model's bin average (:mod:`profiles.bin_average`):
-    max(RTOL, SE_FRAC se / model), with the reference's relative standard error ``ref_rel_se``
-    and the model's value over the reference's ``model_over_ref`` (1 + r)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = np.where(model_over_ref > 0, SE_FRAC * np.asarray(ref_rel_se) / model_over_ref, 0.0)
-    return np.maximum(RTOL, q)
 
 
 @dataclass(frozen=True)
@@ -79,12 +70,25 @@ def in_domain(model, sc) -> bool:
     return not model.domain_issues(sc.medium, sc.theta_i)
 
 
-def pair_comparison(model, ref: Reference) -> Comparison:
-    """The model's bin averages against the scene's reference (:func:`profiles.compare_model`,
-    without a plane-integrated total), domain warnings silenced."""
+@dataclass(frozen=True)
+class Measured:
+    """A model's bin averages on a reference, compared: the :class:`~profiles.Comparison` and the
+    bin averages' own relative error estimates (:class:`profiles.bin_average.BinAverages`)."""
+
+    comparison: Comparison
+    curve_rel_err: np.ndarray  # per bin: estimated |error| of the bin average / |bin average|
+
+
+def measure_pair(model, ref: Reference) -> Measured:
+    """``model``'s converged bin averages (:func:`profiles.compare.model_bin_averages`) against the
+    reference view of :func:`profiles.reference_order`, domain warnings silenced."""
+    order = reference_order(model)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DomainWarning)
-        return compare_model(model, ref, with_total=False)
+        avg = model_bin_averages(model, ref, order)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel_err = np.where(avg.values != 0, np.abs(avg.errors / avg.values), 0.0)
+    return Measured(compare(avg.values, ref, order=order), rel_err)
 
 
 def _ref_rel_se(ref: Reference, order: str) -> np.ndarray:
@@ -96,26 +100,30 @@ def _ref_rel_se(ref: Reference, order: str) -> np.ndarray:
 @dataclass(frozen=True)
 class Record:
     """What was measured for one model on one scene: the compared ``bins`` (indices into the
-    reference's x bins), the model's relative error in each (``rel_error``) and the reference's
-    relative standard error there (``ref_rel_se``)."""
+    reference's x bins), the model's relative error in each (``rel_error``), the reference's
+    relative standard error there (``ref_rel_se``) and the bin average's own relative error
+    estimate (``curve_rel_err``)."""
 
     bins: np.ndarray
     rel_error: np.ndarray
     ref_rel_se: np.ndarray
+    curve_rel_err: np.ndarray
 
 
-def record_of(model, ref: Reference, c: Comparison | None = None) -> Record:
-    """The record of ``model`` on ``ref`` (``c``: its comparison, when already computed)."""
-    c = pair_comparison(model, ref) if c is None else c
+def record_of(model, ref: Reference, m: Measured | None = None) -> Record:
+    """The record of ``model`` on ``ref`` (``m``: its measurement, when already made)."""
+    m = measure_pair(model, ref) if m is None else m
+    c = m.comparison
     if c.nonfinite_x:
         raise ValueError(nonfinite_message(model.name, ref.scene.name, c))
     bins = np.flatnonzero(np.isfinite(c.rel_error))
-    return Record(bins, c.rel_error[bins], _ref_rel_se(ref, reference_order(model))[bins])
+    return Record(bins, c.rel_error[bins], _ref_rel_se(ref, reference_order(model))[bins], m.curve_rel_err[bins])
 
 
 def write_records(recs: dict[tuple[str, str], Record], path: Path | str = RECORDS) -> None:
     """Store records ((scene, model) -> Record) in one compressed npz: the pairs' names, their
-    slices, and the concatenated bins (int16), errors (float64) and standard errors (float32)."""
+    slices, and the concatenated bins (int16), errors (float64), reference standard errors and
+    bin-average error estimates (float32)."""
     keys = sorted(recs)
     n = np.cumsum([0] + [recs[k].bins.size for k in keys])
     cat = (lambda f, dt: np.concatenate([np.asarray(f(recs[k]), dtype=dt) for k in keys])) if keys else \
@@ -123,7 +131,8 @@ def write_records(recs: dict[tuple[str, str], Record], path: Path | str = RECORD
     np.savez_compressed(path, scene=np.array([k[0] for k in keys]), model=np.array([k[1] for k in keys]),
                         start=n[:-1].astype(np.int32), stop=n[1:].astype(np.int32),
                         bins=cat(lambda r: r.bins, np.int16), rel_error=cat(lambda r: r.rel_error, np.float64),
-                        ref_rel_se=cat(lambda r: r.ref_rel_se, np.float32))
+                        ref_rel_se=cat(lambda r: r.ref_rel_se, np.float32),
+                        curve_rel_err=cat(lambda r: r.curve_rel_err, np.float32))
 
 
 def records(path: Path | str = RECORDS) -> dict[tuple[str, str], Record]:
@@ -131,7 +140,8 @@ def records(path: Path | str = RECORDS) -> dict[tuple[str, str], Record]:
     with np.load(path) as z:
         d = {k: z[k] for k in z.files}
     return {(str(s), str(m)): Record(d["bins"][a:b].astype(np.intp), d["rel_error"][a:b],
-                                     d["ref_rel_se"][a:b].astype(np.float64))
+                                     d["ref_rel_se"][a:b].astype(np.float64),
+                                     d["curve_rel_err"][a:b].astype(np.float64))
             for s, m, a, b in zip(d["scene"], d["model"], d["start"], d["stop"])}
 
 
@@ -141,7 +151,7 @@ class Drift:
 
     ``chi2`` over the ``bins`` compared both then and now, of z = (r_now - r_rec) / sigma with
     sigma = (1 + r_rec) sqrt(s_rec² + s_now² + a_rec² + a_now²) (s: the reference's relative
-    standard errors, a: :func:`bin_average_accuracy`); ``shift``: the inverse-variance weighted mean of
+    standard errors, a: the bin averages' relative error estimates); ``shift``: the inverse-variance weighted mean of
     (r_now - r_rec)/(1 + r_rec) over its standard error (the test for a change of scale).
     """
 
@@ -168,27 +178,28 @@ class Drift:
                 f"{self.shift:+.1f} sigma (limit {self.shift_limit:.1f}), worst bin x = {self.worst_x:g}")
 
 
-def drift(rec: Record, c: Comparison, ref: Reference, order: str, alpha: float = ALPHA_PAIR) -> Drift:
-    """The :class:`Drift` of comparison ``c`` (now, on ``ref``) from the record ``rec``.
+def drift(rec: Record, m: Measured, ref: Reference, order: str, alpha: float = ALPHA_PAIR) -> Drift:
+    """The :class:`Drift` of the measurement ``m`` (now, on ``ref``) from the record ``rec``.
 
     Regenerating the reference with new noise moves a bin's error by (1 + r)(eps_rec - eps_now),
     eps the reference's relative errors; with Gaussian, honest standard errors the chi-square has
     ``bins`` degrees of freedom and the shift is standard normal, so each limit is exceeded with
     probability alpha / 2 (union bound: the pair fails with probability <= alpha)."""
+    c = m.comparison
     keep = np.isfinite(c.rel_error)[rec.bins]
     b = rec.bins[keep]
-    return drift_of(rec.rel_error[keep], rec.ref_rel_se[keep], c.rel_error[b], _ref_rel_se(ref, order)[b],
-                    ref.x[b], alpha)
+    return drift_of(rec.rel_error[keep], rec.ref_rel_se[keep], rec.curve_rel_err[keep],
+                    c.rel_error[b], _ref_rel_se(ref, order)[b], m.curve_rel_err[b], ref.x[b], alpha)
 
 
-def drift_of(r0, s0, r1, s1, x, alpha: float = ALPHA_PAIR) -> Drift:
+def drift_of(r0, s0, a0, r1, s1, a1, x, alpha: float = ALPHA_PAIR) -> Drift:
     """The :class:`Drift` of per-bin relative errors ``r1`` (reference relative standard errors
-    ``s1``) from ``r0`` (``s0``), on bins at ``x``."""
-    r0, s0, r1, s1, x = (np.asarray(v, dtype=float) for v in (r0, s0, r1, s1, x))
+    ``s1``, bin-average relative error estimates ``a1``) from ``r0`` (``s0``, ``a0``), at ``x``."""
+    r0, s0, a0, r1, s1, a1, x = (np.asarray(v, dtype=float) for v in (r0, s0, a0, r1, s1, a1, x))
     if r0.size == 0:
         return Drift(0, math.nan, math.nan, math.nan, alpha)
     scale = np.where(1 + r0 > 0, 1 + r0, 1 + r1)  # the model's value over the reference's
-    tau = np.sqrt(s0**2 + s1**2 + bin_average_accuracy(s0, 1 + r0) ** 2 + bin_average_accuracy(s1, 1 + r1) ** 2)
+    tau = np.sqrt(s0**2 + s1**2 + a0**2 + a1**2)
     d = r1 - r0
     with np.errstate(divide="ignore", invalid="ignore"):
         u = np.where(d == 0, 0.0, d / scale)  # a model at 0 then and now has not moved
@@ -203,11 +214,12 @@ def nonfinite_message(model: str, scene: str, c: Comparison) -> str:
     return f"{model} on {scene}: curve is NaN or infinite in {len(c.nonfinite_x)} compared bins, at x = {xs}"
 
 
-def check(model, ref: Reference, rec: Record | None, c: Comparison | None = None) -> str | None:
+def check(model, ref: Reference, rec: Record | None, m: Measured | None = None) -> str | None:
     """None when ``model`` on ``ref`` stays within its record's noise; else why it fails: a
     non-finite curve in a compared bin (naming the bins), no record, or a :class:`Drift` beyond
-    its limits."""
-    c = pair_comparison(model, ref) if c is None else c
+    its limits. ``m``: the measurement of :func:`measure_pair`, when already made."""
+    m = measure_pair(model, ref) if m is None else m
+    c = m.comparison
     where = f"{model.name} on {ref.scene.name}"
     if c.nonfinite_x:
         return nonfinite_message(model.name, ref.scene.name, c)
@@ -215,7 +227,7 @@ def check(model, ref: Reference, rec: Record | None, c: Comparison | None = None
         return f"{where}: no record in {RECORDS.name} (python -m profiles.tolerances --write)"
     if rec.bins.size == 0 and c.bins == 0:
         return None
-    dr = drift(rec, c, ref, reference_order(model))
+    dr = drift(rec, m, ref, reference_order(model))
     if dr.bins == 0:
         return f"{where}: none of the {rec.bins.size} recorded bins is compared now ({c.bins} are)"
     return None if dr.ok else f"{where} moved from its record: {dr.describe()}"
@@ -336,8 +348,7 @@ REASONS = {
         "low-albedo": "the memo's s(A) fit is loosest at low A, where single scattering shapes the profile",
     },
     "single-scattering": {
-        "*": "exact first-order term: differs by the reference's noise and the bin average's quadrature error near the beam",
-        "grazing": "exact first-order term; at grazing light the fixed-rule bin average misses the beam's ridge at x = 0.5-1 mfp (issue 18)",
+        "*": "exact first-order term: differs from the single-order reference by the reference's noise only",
     },
 }
 

@@ -22,8 +22,8 @@ from scipy import stats
 import profiles
 from bssrdf_ref.models import DomainWarning, get_model
 from profiles.bin_average import BinAverageWarning
-from profiles.tolerances import (ALPHA_PAIR, MUTATIONS, bin_average_accuracy, Mutant, builtin_models, check,
-                                 drift_of, in_domain, pair_comparison, records, tolerances)
+from profiles.tolerances import (ALPHA_PAIR, MUTATIONS, Measured, Mutant, builtin_models, check, drift_of,
+                                 in_domain, measure_pair, records, tolerances)
 
 TOL = tolerances()
 STORED = profiles.stored()
@@ -32,27 +32,14 @@ RECORDS = records()
 MODELS = [m.name for m in builtin_models()]
 ALPHA_SINGLE = 1e-5  # per scene, for each single-scattering check
 
-#: scenes where single scattering's bin average by the fixed 8 x 4 Gauss-Legendre rule of
-#: profiles.model_curve is not converged on the beam's ridge at oblique light, η = 1 (issue 18,
-#: deliverable 1): the chi-square fails by the quadrature, not by the model or the reference
-#: (measured chi-square/dof 2.8-22,530). Expected to fail until the converged bin average lands;
-#: strict, so that each mark is removed once it passes.
-SINGLE_QUADRATURE_FAILS = {
-    "paper-sa0p01-t60-eta1", "paper-sa0p1-t60-eta1", "paper-sa1-t60-eta1",
-    "stress-ap0p1-t80-eta1", "stress-ap0p1-t80-eta1p5", "stress-ap0p3-t80-eta1", "stress-ap0p5-t80-eta1",
-    *(f"map-ap{a}-t60-eta1" for a in ("0p1", "0p3", "0p5", "0p7")),
-    *(f"map-ap{a}-t{t}-eta1" for a in ("0p1", "0p3", "0p5", "0p7", "0p9", "0p95", "0p99") for t in (75, 85)),
-}
-
-
 @lru_cache(maxsize=None)
 def _ref(name):
     return profiles.load(name)
 
 
 @lru_cache(maxsize=None)
-def _comparison(model_name, name):
-    return pair_comparison(get_model(model_name), _ref(name))
+def _measured(model_name, name):
+    return measure_pair(get_model(model_name), _ref(name))
 
 
 def _in_domain(name):
@@ -96,7 +83,7 @@ def test_models_keep_their_recorded_errors(name):
     """Every in-domain model's per-bin errors on this scene are where the record has them,
     within the reference's noise (false-failure rate 1e-6 per model after a regeneration)."""
     ref = _ref(name)
-    fails = [check(get_model(m), ref, RECORDS.get((name, m)), _comparison(m, name)) for m in _in_domain(name)]
+    fails = [check(get_model(m), ref, RECORDS.get((name, m)), _measured(m, name)) for m in _in_domain(name)]
     fails = [f for f in fails if f]
     assert not fails, "\n".join(fails)
 
@@ -104,8 +91,8 @@ def test_models_keep_their_recorded_errors(name):
 def test_record_check_false_failure_rate_by_simulation():
     """Regenerating a reference, simulated: for every recorded pair the reference bins are drawn
     twice as T (1 + eps), eps ~ N(0, s) (s: the stored relative standard error, T the stored
-    value) and the model's bin averages twice as m (1 + delta), delta ~ N(0, a), a the stated
-    accuracy of the bin average (:func:`profiles.tolerances.bin_average_accuracy`).
+    value) and the model's bin averages twice as m (1 + delta), delta ~ N(0, a), a the bin
+    average's recorded relative error estimate.
     At a test level alpha = 0.01 the two limits (alpha/2 each, correlated) fail a pair at a rate
     in [alpha/2, alpha]: over 1,069 pairs x 8 draws the count lies in that range widened by the
     binomial 1e-6 quantiles. Measured: 1.03% (0.35% with the bin averages held fixed)."""
@@ -115,10 +102,10 @@ def test_record_check_false_failure_rate_by_simulation():
         k = rec.bins.size
         for _ in range(draws):
             e0, e1 = rng.standard_normal((2, k)) * rec.ref_rel_se
-            a = bin_average_accuracy(rec.ref_rel_se, 1 + rec.rel_error)
+            a = rec.curve_rel_err
             m0, m1 = (1 + rec.rel_error) * (1 + a * rng.standard_normal((2, k)))
-            d = drift_of(m0 / (1 + e0) - 1, rec.ref_rel_se / (1 + e0), m1 / (1 + e1) - 1, rec.ref_rel_se / (1 + e1),
-                         np.zeros(k), alpha)
+            d = drift_of(m0 / (1 + e0) - 1, rec.ref_rel_se / (1 + e0), a, m1 / (1 + e1) - 1, rec.ref_rel_se / (1 + e1),
+                         a, np.zeros(k), alpha)
             fails += not d.ok
             n += 1
     lo, hi = stats.binom.ppf(1e-6, n, alpha / 2), stats.binom.isf(1e-6, n, alpha)
@@ -138,7 +125,7 @@ def test_a_nonfinite_curve_fails_naming_the_bin():
         c = profiles.compare(broken, ref)
         assert c.max_rel_error == math.inf and c.rms_rel_error == math.inf and c.bins == c0.bins
         assert c.nonfinite_x == (pytest.approx(ref.x[used[3]]),)
-        msg = check(m, ref, RECORDS[(name, m.name)], c)
+        msg = check(m, ref, RECORDS[(name, m.name)], Measured(c, np.zeros(curve.size)))
         assert msg and f"x = {ref.x[used[3]]:g}" in msg
     # a NaN outside the compared bins is not compared
     broken = curve.copy()
@@ -166,25 +153,18 @@ def test_models_outside_their_domain_return_finite_bin_averages():
 
 # ---- physics bounds: single scattering is the exact first order ------------------------------
 
-def _single_params():
-    for name in STORED:
-        if "single-scattering" in _in_domain(name):
-            marks = [pytest.mark.xfail(strict=True, reason="fixed-rule bin average not converged on the "
-                                       "beam's ridge at oblique light (issue 18, deliverable 1)")] if name in SINGLE_QUADRATURE_FAILS else []
-            yield pytest.param(name, marks=marks, id=name)
-
-
-@pytest.mark.parametrize("name", list(_single_params()))
+@pytest.mark.parametrize("name", [n for n in STORED if "single-scattering" in _in_domain(n)])
 def test_single_scattering_matches_the_single_order_reference(name):
-    """z = (model - reference) / sigma per compared bin, sigma² = se² + (a model)² (a: the bin
-    average's stated accuracy, max(1e-3, 0.2 se / model)); the chi-square over the compared bins
-    stays below its 1 - 1e-5 quantile."""
+    """z = (model - reference) / sigma per compared bin, sigma² = se² + e² (e: the bin average's
+    own error estimate, converged to max(1e-3 relative, 0.2 se)); the chi-square over the
+    compared bins stays below its 1 - 1e-5 quantile."""
     ref = _ref(name)
-    c = _comparison("single-scattering", name)
+    meas = _measured("single-scattering", name)
+    c = meas.comparison
     _, rd, se = ref.profile("single")
     use = np.isfinite(c.rel_error)
     model = rd[use] * (1 + c.rel_error[use])
-    z = (model - rd[use]) / np.hypot(se[use], bin_average_accuracy(se[use] / rd[use], 1 + c.rel_error[use]) * model)
+    z = (model - rd[use]) / np.hypot(se[use], meas.curve_rel_err[use] * model)
     chi2, lim = float(np.sum(z * z)), float(stats.chi2.isf(ALPHA_SINGLE, use.sum()))
     worst = int(np.argmax(np.abs(z)))
     assert chi2 <= lim, (f"chi2 {chi2:.1f} > {lim:.1f} on {use.sum()} bins; worst z = {z[worst]:+.1f} "
@@ -215,8 +195,9 @@ def _catch_rate(model_name, kind, names):
         n += 1
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BinAverageWarning)  # the NaN mutant's bins never converge
-            c = pair_comparison(Mutant(model, kind, ref.x_edges), ref)
-        if not check(get_model(model_name), ref, RECORDS[(name, model_name)], c):
+            mutant = Mutant(model, kind, ref.x_edges)
+            meas = measure_pair(mutant, ref)
+        if not check(mutant, ref, RECORDS[(name, model_name)], meas):
             missed.append(name)
     return n, missed
 
