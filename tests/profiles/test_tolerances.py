@@ -95,7 +95,7 @@ def test_record_check_false_failure_rate_by_simulation():
     average's recorded relative error estimate.
     At a test level alpha = 0.01 the two limits (alpha/2 each, correlated) fail a pair at a rate
     in [alpha/2, alpha]: over 1,069 pairs x 8 draws the count lies in that range widened by the
-    binomial 1e-6 quantiles. Measured: 1.03% (0.35% with the bin averages held fixed)."""
+    binomial 1e-6 quantiles. Measured: 1.18% (chi-square 0.65%, shift 0.60%); 0.098% at alpha = 1e-3."""
     rng = np.random.default_rng(18)
     alpha, draws, fails, n = 0.01, 8, 0, 0
     for rec in RECORDS.values():
