@@ -3,10 +3,13 @@
 Two things are kept beside this module:
 
 - ``profiles/tolerances-scenes.npz``: the *record* of every (scene, model) pair in the model's
-  domain: the per-bin relative errors of the model's bin averages on the compared bins, and the
-  reference's relative standard error in each of them. :func:`check` holds a model's errors now
-  against its record with a margin derived from the reference's own noise, so a broken model
-  fails while a reference regenerated with new noise fails only at the rate ``ALPHA_PAIR``.
+  domain: the per-bin relative errors of the model's bin averages on the compared bins, the
+  reference's relative standard error and the bin average's own error estimate in each of them.
+  :func:`check` holds a model's errors now against its record with a margin derived from the
+  reference's own noise, so a broken model fails while a reference regenerated with new noise
+  fails only at the rate ``ALPHA_PAIR`` = 1e-6 per pair (<= 1.1e-3 for the 1,069 pairs of the
+  catalogue, union bound; Gaussian, honest standard errors assumed: were they 10% too small,
+  a regeneration would fail 0.1 pairs on average).
 - ``profiles/tolerances.toml``: a summary for people: the worst max and RMS relative error per
   (model, regime) with a line on why the model errs there (no test reads it as a bound).
 
@@ -34,7 +37,7 @@ from .store import DATA_DIR, Reference, load
 
 __all__ = ["TOLERANCES", "RECORDS", "ALPHA_PAIR", "Measured", "Tolerance", "Record", "Drift",
            "tolerances", "in_domain", "measure_pair", "record_of", "records", "write_records", "drift", "drift_of",
-           "check", "nonfinite_message", "measure", "builtin_models", "MUTATIONS", "Mutant"]
+           "check", "nonfinite_message", "measure", "summary", "builtin_models", "MUTATIONS", "Mutant"]
 
 TOLERANCES = Path(__file__).with_name("tolerances.toml")
 RECORDS = Path(__file__).with_name("tolerances-scenes.npz")
@@ -42,7 +45,6 @@ RECORDS = Path(__file__).with_name("tolerances-scenes.npz")
 #: false-failure rate of :func:`check` for one (scene, model) pair when the scene's reference is
 #: regenerated with new noise: half to the chi-square, half to the weighted mean shift
 ALPHA_PAIR = 1e-6
-
 
 
 @dataclass(frozen=True)
@@ -102,12 +104,13 @@ class Record:
     """What was measured for one model on one scene: the compared ``bins`` (indices into the
     reference's x bins), the model's relative error in each (``rel_error``), the reference's
     relative standard error there (``ref_rel_se``) and the bin average's own relative error
-    estimate (``curve_rel_err``)."""
+    estimate (``curve_rel_err``); ``x``, the bins' centres, ties the indices to the reference's grid."""
 
     bins: np.ndarray
     rel_error: np.ndarray
     ref_rel_se: np.ndarray
     curve_rel_err: np.ndarray
+    x: np.ndarray
 
 
 def record_of(model, ref: Reference, m: Measured | None = None) -> Record:
@@ -117,13 +120,14 @@ def record_of(model, ref: Reference, m: Measured | None = None) -> Record:
     if c.nonfinite_x:
         raise ValueError(nonfinite_message(model.name, ref.scene.name, c))
     bins = np.flatnonzero(np.isfinite(c.rel_error))
-    return Record(bins, c.rel_error[bins], _ref_rel_se(ref, reference_order(model))[bins], m.curve_rel_err[bins])
+    return Record(bins, c.rel_error[bins], _ref_rel_se(ref, reference_order(model))[bins], m.curve_rel_err[bins],
+                  ref.x[bins])
 
 
 def write_records(recs: dict[tuple[str, str], Record], path: Path | str = RECORDS) -> None:
     """Store records ((scene, model) -> Record) in one compressed npz: the pairs' names, their
     slices, and the concatenated bins (int16), errors (float64), reference standard errors and
-    bin-average error estimates (float32)."""
+    bin-average error estimates and bin centres (float32)."""
     keys = sorted(recs)
     n = np.cumsum([0] + [recs[k].bins.size for k in keys])
     cat = (lambda f, dt: np.concatenate([np.asarray(f(recs[k]), dtype=dt) for k in keys])) if keys else \
@@ -132,7 +136,7 @@ def write_records(recs: dict[tuple[str, str], Record], path: Path | str = RECORD
                         start=n[:-1].astype(np.int32), stop=n[1:].astype(np.int32),
                         bins=cat(lambda r: r.bins, np.int16), rel_error=cat(lambda r: r.rel_error, np.float64),
                         ref_rel_se=cat(lambda r: r.ref_rel_se, np.float32),
-                        curve_rel_err=cat(lambda r: r.curve_rel_err, np.float32))
+                        curve_rel_err=cat(lambda r: r.curve_rel_err, np.float32), x=cat(lambda r: r.x, np.float32))
 
 
 def records(path: Path | str = RECORDS) -> dict[tuple[str, str], Record]:
@@ -141,7 +145,7 @@ def records(path: Path | str = RECORDS) -> dict[tuple[str, str], Record]:
         d = {k: z[k] for k in z.files}
     return {(str(s), str(m)): Record(d["bins"][a:b].astype(np.intp), d["rel_error"][a:b],
                                      d["ref_rel_se"][a:b].astype(np.float64),
-                                     d["curve_rel_err"][a:b].astype(np.float64))
+                                     d["curve_rel_err"][a:b].astype(np.float64), d["x"][a:b].astype(np.float64))
             for s, m, a, b in zip(d["scene"], d["model"], d["start"], d["stop"])}
 
 
@@ -227,6 +231,9 @@ def check(model, ref: Reference, rec: Record | None, m: Measured | None = None) 
         return f"{where}: no record in {RECORDS.name} (python -m profiles.tolerances --write)"
     if rec.bins.size == 0 and c.bins == 0:
         return None
+    x = ref.x
+    if rec.bins.size and (rec.bins.max() >= x.size or not np.allclose(x[rec.bins], rec.x, rtol=1e-6, atol=1e-6)):
+        return f"{where}: the reference's x bins are not those of the record (python -m profiles.tolerances --write)"
     dr = drift(rec, m, ref, reference_order(model))
     if dr.bins == 0:
         return f"{where}: none of the {rec.bins.size} recorded bins is compared now ({c.bins} are)"

@@ -9,8 +9,13 @@ probability <= ALPHA_PAIR = 1e-6 when its reference is regenerated with new nois
 measured below by simulation), <= 0.11% for the 1,069 pairs of the catalogue together (union
 bound); with the references and the bin average as recorded, the errors do not move at all. The
 single-scattering chi-square and total z-test: 1e-5 per scene each, 3.1e-3 for the 153 scenes.
+
+Cost: the mutation tests run on two scenes of every regime by default (28 tests, ~10 s on the
+project's 2-core machine) and on the whole catalogue under ``slow`` (28 tests, ~100 s;
+benchmarks/bench_tolerance_mutations.py prints the catch rates and times).
 """
 
+import dataclasses
 import math
 import warnings
 from functools import lru_cache
@@ -31,6 +36,7 @@ CAT = profiles.scenes()
 RECORDS = records()
 MODELS = [m.name for m in builtin_models()]
 ALPHA_SINGLE = 1e-5  # per scene, for each single-scattering check
+
 
 @lru_cache(maxsize=None)
 def _ref(name):
@@ -131,6 +137,15 @@ def test_a_nonfinite_curve_fails_naming_the_bin():
     broken = curve.copy()
     broken[np.flatnonzero(np.isnan(c0.rel_error))[0]] = np.nan
     assert profiles.compare(broken, ref).nonfinite_x == ()
+
+
+def test_a_record_on_other_bins_fails():
+    """A record is tied to its reference's grid: the same indices on other x bins fail."""
+    name, m = STORED[0], get_model("standard-dipole")
+    rec = RECORDS[(name, m.name)]
+    moved = dataclasses.replace(rec, x=rec.x + 0.25)
+    assert "x bins are not those of the record" in check(m, _ref(name), moved, _measured(m.name, name))
+    assert check(m, _ref(name), rec, _measured(m.name, name)) is None
 
 
 def test_models_outside_their_domain_return_finite_bin_averages():
