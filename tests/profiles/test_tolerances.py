@@ -99,11 +99,12 @@ def test_record_check_false_failure_rate_by_simulation():
     twice as T (1 + eps), eps ~ N(0, s) (s: the stored relative standard error, T the stored
     value) and the model's bin averages twice as m (1 + delta), delta ~ N(0, a), a the bin
     average's recorded relative error estimate.
-    At a test level alpha = 0.01 the two limits (alpha/2 each, correlated) fail a pair at a rate
-    in [alpha/2, alpha]: over 1,069 pairs x 8 draws the count lies in that range widened by the
-    binomial 1e-6 quantiles. Measured: 1.18% (chi-square 0.65%, shift 0.60%); 0.098% at alpha = 1e-3."""
+    At a test level alpha = 0.05 the two limits (alpha/2 each, correlated) fail a pair at a rate
+    in [alpha/2, alpha]: over 1,069 pairs x 2 draws the count lies in that range widened by the
+    binomial 1e-6 quantiles. Measured: 4.6% (chi-square 2.4%, shift 2.5%); with 1,069 x 8 draws
+    1.18% at alpha = 0.01, with 1,069 x 40 draws 0.098% at alpha = 1e-3."""
     rng = np.random.default_rng(18)
-    alpha, draws, fails, n = 0.01, 8, 0, 0
+    alpha, draws, fails, n = 0.05, 2, 0, 0
     for rec in RECORDS.values():
         k = rec.bins.size
         for _ in range(draws):
