@@ -28,9 +28,14 @@ flagged or not. Skewed batch sums with finite variance are flagged often at a fe
 error (the far bins of a next-event tally: a photon that reaches far contributes many times a
 typical one; measured: 6-9 of 33 bins flagged at 3-7%, sigma_a = 0.3, 4e6 photons), and less
 as the photons grow; counting them as unmet kept such runs going to their time limit. The flag
-is conservative: over 50 pairs of independent runs (sigma_a = 0.05, 45 deg, the default
-estimator) the flagged bins' differences had chi-square/dof 0.98 and 1.00 in the middle and
-far ranges (370 and 899 bins), the unflagged ones 1.05 and 1.22.
+selects on the batches themselves: over 50 pairs of independent runs (sigma_a = 0.05, 45 deg,
+the default estimator, 128,000 photons, 64 batches) the differences of the bins flagged in
+either run had chi-square/dof 0.98 and 1.00 in the middle and far ranges (370 and 899 bins),
+of the unflagged ones 1.05 and 1.22 (430, 401), of all of them 1.02 and 1.07. A far bin goes
+unflagged when its run drew none of the rare large scores, and then its error is small too.
+The variance itself is unbiased (far bins: se² over the spread of 200 runs' values, 0.98 in
+the mean) but skewed (median 0.54): a far z-score from one run is heavier-tailed than normal.
+With 256 batches of the same photons all far bins give 0.99 (tests/montecarlo/test_precision.py).
 
 Targets. :class:`Target` asks that the relative standard error of the counted bins be at most
 ``error``: bins of the plane-of-incidence tallies (of the radial and 2D-map tallies for a run
@@ -48,7 +53,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import stats
 
-__all__ = ["Target", "batch_means", "heavy_tail", "grubbs_critical", "HEAVY_TAIL_ALPHA", "bin_distances",
+__all__ = ["Target", "batch_means", "batch_covariance", "heavy_tail", "grubbs_critical", "HEAVY_TAIL_ALPHA", "bin_distances",
            "target_status", "TargetStatus", "next_round",
            "target_tallies"]
 
@@ -88,6 +93,28 @@ def batch_means(sums: np.ndarray, n_b: np.ndarray) -> tuple[np.ndarray, np.ndarr
     r = s - n * m
     var = (r * r).sum(axis=0) / (total * total) * (nb / (nb - 1))
     return m, np.sqrt(var)
+
+
+def batch_covariance(sums: np.ndarray, n_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mean per photon, covariance matrix of the mean) of the bins of ``sums`` (B, k) over ``n_b`` photons.
+
+    The matrix form of :func:`batch_means`: cov_ij = B / (B - 1) · Σ_b r_bi r_bj / N² with the
+    residuals r_b = S_b - n_b m, so that its diagonal is batch_means' variance. Bins of one run
+    are correlated (a photon scores in several of them); with B > k batches the matrix is
+    invertible and Hotelling's T² = m' cov⁻¹ m · (B - k) / (k (B - 1)) follows F(k, B - k) for a
+    mean of zero and normal batch means (Hotelling 1931, "The generalization of Student's ratio",
+    Ann. Math. Statist. 2(3)).
+    """
+    s, n = _used_batches(sums, n_b)
+    if s.ndim != 2:
+        raise ValueError(f"sums must be (batches, bins); got shape {np.shape(sums)}")
+    nb = n.shape[0]
+    total = n.sum()
+    m = s.sum(axis=0) / total
+    if nb < 2:
+        return m, np.full((m.size, m.size), np.nan)
+    r = s - n * m
+    return m, r.T @ r / (total * total) * (nb / (nb - 1))
 
 
 def grubbs_critical(n_batches: int, alpha: float = HEAVY_TAIL_ALPHA) -> float:

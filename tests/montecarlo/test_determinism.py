@@ -12,9 +12,10 @@ SPEC = TallySpec(map2d=Map2D((-3, 3, 12), (-3, 3, 12)), radial=Radial((0, 5, 10)
                  plane_nee=PlaneNEE((-5, 5, 20), 0.5), direction=DirectionHist(5, 4), orders=3)
 
 
-@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
 @pytest.mark.parametrize("kw", [dict(), dict(absorption="implicit", boundary="split", splitting=True)])
 def test_bit_identical_across_threads(kw):
+    """1 and 2 numba threads, even on one CPU (tests/conftest.py sets 2 threads: they oversubscribe)."""
+    assert numba.config.NUMBA_NUM_THREADS >= 2, "tests/conftest.py sets NUMBA_NUM_THREADS=2 before numba loads"
     m = Medium(sigma_s=2.0, sigma_a=0.1, g=0.6, eta=1.3)
     a = simulate(m, 40.0, 6_400, seed=11, tallies=SPEC, threads=1, progress=False, **kw)
     b = simulate(m, 40.0, 6_400, seed=11, tallies=SPEC, threads=2, progress=False, **kw)

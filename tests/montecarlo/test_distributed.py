@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -64,17 +63,24 @@ def test_a_worker_lost_mid_run_changes_nothing():
         pids = c.run(os.getpid)  # both workers up: {address: pid}
         assert len(pids) == 2
         killed = []
+        done = threading.Event()
 
-        def kill():
-            os.kill(next(iter(pids.values())), signal.SIGKILL)
-            killed.append(time.perf_counter())
+        def kill_when_busy():  # an event, not a clock: the worker is killed while it holds tasks of the run
+            while not done.is_set():
+                busy = {w: len(t) for w, t in c.processing().items() if t}
+                victim = next((w for w in busy if w in pids), None)
+                if victim is not None:
+                    os.kill(pids[victim], signal.SIGKILL)
+                    killed.append(busy[victim])
+                    return
+                done.wait(0.01)
 
-        timer = threading.Timer(1.0, kill)
-        t0 = time.perf_counter()
-        timer.start()
+        watcher = threading.Thread(target=kill_when_busy, daemon=True)
+        watcher.start()
         res = simulate(m, 0.0, 640_000, 3, tallies=spec, progress=False, client=c)
-        timer.cancel()
-        assert killed and killed[0] < t0 + res.stats["runtime_s"], "the run ended before the worker was killed"
+        done.set()
+        watcher.join()
+        assert killed, "the run ended before a worker could be killed"
         _same(ref, res)
         assert not res.partial
     finally:
@@ -83,12 +89,13 @@ def test_a_worker_lost_mid_run_changes_nothing():
 
 
 def test_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
-    t0 = time.perf_counter()
+    """The client gives up after its 5 s connect timeout. No timing is asserted (a loaded machine
+    may take long to start Python and numba); the generous 300 s subprocess timeout only catches
+    a client that would wait for the scheduler for ever."""
     p = subprocess.run([sys.executable, "-m", "bssrdf_ref.cli", "trace", "--sigma-s", "1", "--sigma-a", "0.1",
                         "--photons", "6400", "--quiet", "--scheduler", "tcp://127.0.0.1:9",
-                        "--output", str(tmp_path / "r.npz")], capture_output=True, text=True, timeout=60)
+                        "--output", str(tmp_path / "r.npz")], capture_output=True, text=True, timeout=300)
     assert p.returncode == 2
-    assert time.perf_counter() - t0 < 20  # 5 s to connect, the rest is starting Python and numba
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "cannot reach a dask scheduler" in lines[0], p.stderr
     assert not (tmp_path / "r.npz").exists()

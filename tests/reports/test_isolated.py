@@ -10,9 +10,12 @@ def _boom():
 
 
 def test_ok_error_and_timeout():
+    """The hanging job sleeps 10 minutes; returning within 5 shows that its 1 s timeout cut it
+    off rather than waiting it out. The bound is that generous on purpose (no timing claim on a
+    loaded machine)."""
     t0 = time.perf_counter()
-    res = run_isolated({"ok": lambda: 41 + 1, "err": _boom, "hang": lambda: time.sleep(60)}, workers=2, timeout=1.0)
-    assert time.perf_counter() - t0 < 10
+    res = run_isolated({"ok": lambda: 41 + 1, "err": _boom, "hang": lambda: time.sleep(600)}, workers=2, timeout=1.0)
+    assert time.perf_counter() - t0 < 300
     assert res["ok"].status == "ok" and res["ok"].value == 42
     assert res["err"].status == "error" and "bad parameters" in res["err"].message
     assert res["hang"].status == "timeout"

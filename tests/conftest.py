@@ -1,0 +1,96 @@
+"""Shared test set-up: two numba threads everywhere, and per-batch sums for paired statistics.
+
+Threads. The bit-identity tests compare 1 and 2 numba threads. numba's default thread count is
+the CPUs this process may use, so a 1-CPU runner would give 1; two threads on one CPU
+oversubscribe but run (numba starts the threads it is told to), so the count is set to 2 here,
+before numba is imported, when the environment asks for fewer (or the CPUs give fewer).
+
+Batch sums. :func:`montecarlo.simulate` keeps only each bin's mean and standard error. Two
+estimators scored in one run (next-event and analog tallies of the same photons) are
+correlated, and so are the bins of one tally; a fair test of their difference needs the
+covariance, which the batch sums give (:func:`montecarlo.precision.batch_covariance`).
+``trace_batch_sums`` traces one round of batches exactly as ``simulate`` does (checked bit for
+bit in tests/montecarlo/test_batch_sums.py) and returns the per-batch sums of every view.
+"""
+
+import os
+import sys
+
+import pytest
+
+if "numba" not in sys.modules:
+    try:
+        _have = int(os.environ.get("NUMBA_NUM_THREADS", "0"))
+    except ValueError:
+        _have = 0
+    if _have < 2:
+        _cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        if _have or _cpus < 2:
+            os.environ["NUMBA_NUM_THREADS"] = "2"
+
+import numpy as np  # noqa: E402
+from scipy import stats  # noqa: E402
+
+
+def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, splitting=False):
+    """Per-batch sums of a one-round run with the default estimator options: ({"<tally>/<view>":
+    (batches, ...) sums per bin area}, photons per batch). ``batch_means`` of them is what
+    ``simulate(medium, theta_i, photons, seed, tallies, batches=batches, splitting=...)`` reports."""
+    from montecarlo.kernel import D_PHOTONS, launch_parameters
+    from montecarlo.rng import batch_states
+    from montecarlo.simulate import DEFAULTS, Splitting, trace_batches, window_parameters
+
+    p = launch_parameters(medium, theta_i, absorption=DEFAULTS["absorption"], boundary=DEFAULTS["boundary"],
+                          w_min=DEFAULTS["w_min"], roulette_survival=DEFAULTS["roulette_survival"],
+                          max_events=DEFAULTS["max_events"])
+    wp = window_parameters(Splitting().resolve(medium, tallies) if splitting else None)
+    n_b = np.full(batches, photons // batches, dtype=np.int64)
+    n_b[: photons % batches] += 1  # as simulate splits a round
+    diag, raw = trace_batches(p, tallies.geometry(), wp, batch_states(seed, batches, 0), n_b, tallies.shapes())
+    W, areas, out = tallies.view_weights(), tallies.areas(), {}
+    for t in ["total"] + tallies.active():
+        by_view = np.einsum("vc,bc...->bv...", W, raw[t])
+        for j, v in enumerate(tallies.views()):
+            out[f"{t}/{v}"] = by_view[:, j] / areas[t]
+    return out, diag[:, D_PHOTONS]
+
+
+def hotelling_p(diff: np.ndarray, cov: np.ndarray, batches: int) -> float:
+    """Survival probability of Hotelling's T² = diff' cov⁻¹ diff for k bins whose covariance was
+    estimated from ``batches`` batches: T² (B - k) / (k (B - 1)) ~ F(k, B - k) when the mean
+    difference is zero (normal batch means). Bins of one run are correlated; this counts it."""
+    diff = np.asarray(diff, dtype=float)
+    k, b = diff.size, int(batches)
+    if not 0 < k < b:
+        raise ValueError(f"need 0 < bins < batches; got {k} bins, {b} batches")
+    t2 = float(diff @ np.linalg.solve(cov, diff))
+    return float(stats.f.sf(t2 * (b - k) / (k * (b - 1)), k, b - k))
+
+
+def paired_p(sums_a: np.ndarray, sums_b: np.ndarray, n_b: np.ndarray, use: np.ndarray) -> tuple[float, int]:
+    """(Hotelling p, bins) of the difference of two tallies of the same photons, batch by batch,
+    over the bins ``use``: their correlation (same photons, neighbouring bins) is in the covariance."""
+    from montecarlo.precision import batch_covariance
+
+    d = (sums_a - sums_b)[:, use]
+    m, cov = batch_covariance(d, n_b)
+    return hotelling_p(m, cov, int(np.sum(np.asarray(n_b) > 0))), int(np.sum(use))
+
+
+@pytest.fixture(scope="session")
+def batch_sums():
+    """:func:`trace_batch_sums`."""
+    return trace_batch_sums
+
+
+@pytest.fixture(scope="session")
+def paired():
+    """:func:`paired_p`."""
+    return paired_p
+
+
+@pytest.fixture(scope="session")
+def hotelling():
+    """:func:`hotelling_p`."""
+    return hotelling_p
+

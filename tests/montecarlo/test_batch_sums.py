@@ -1,0 +1,59 @@
+"""The per-batch sums of tests/conftest.py are the ones ``simulate`` reduces, and the covariance
+of a mean and Hotelling's test built on them have their stated properties."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from bssrdf_ref import Medium
+from montecarlo import PlaneNEE, PlaneStrip, TallySpec, simulate
+from montecarlo.precision import batch_covariance, batch_means
+
+SPEC = TallySpec(plane_strip=PlaneStrip((-3.25, 3.25, 13), 0.5), plane_nee=PlaneNEE((-3.25, 3.25, 13), 0.5),
+                 orders=2)
+
+
+@pytest.mark.parametrize("splitting", [False, True])
+def test_batch_sums_reduce_to_what_simulate_reports(batch_sums, splitting):
+    m = Medium(1.0, 0.2, 0.3, 1.3)
+    res = simulate(m, 30.0, 6_403, seed=8, tallies=SPEC, progress=False, splitting=True if splitting else None)
+    sums, n_b = batch_sums(m, 30.0, 6_403, 8, SPEC, splitting=splitting)
+    assert n_b.sum() == 6_403 and set(sums) == {k for k in res.arrays if k.count("/") == 1 and "edges" not in k and not k.startswith("energy")}
+    for key, s in sums.items():
+        v, e = batch_means(s, n_b)
+        np.testing.assert_allclose(v, res.arrays[key], rtol=1e-12, atol=0, err_msg=key)
+        np.testing.assert_allclose(e, res.arrays[key + "/stderr"], rtol=1e-9, atol=0, err_msg=key)
+
+
+def test_batch_covariance_diagonal_is_batch_means():
+    rng = np.random.default_rng(4)
+    n = rng.integers(50, 150, 64).astype(float)
+    s = rng.normal(1.0, 1.0, (64, 5)) * n[:, None]
+    m, cov = batch_covariance(s, n)
+    m1, se = batch_means(s, n)
+    np.testing.assert_allclose(m, m1)
+    np.testing.assert_allclose(np.sqrt(np.diag(cov)), se, rtol=1e-12)
+    np.testing.assert_allclose(cov, cov.T)
+    with pytest.raises(ValueError, match="sums"):
+        batch_covariance(np.zeros((64, 2, 2)), n)
+
+
+def test_hotelling_has_its_nominal_rate_on_correlated_bins(hotelling):
+    """Strongly correlated normal bins (rho = 0.8): Hotelling's p is uniform (it counts the
+    correlation); a diagonal chi-square on the same data is not (its rate at 1e-2 is several
+    times too high or too low). 4,000 trials, 64 batches, 20 bins; the measured rate at the 5%
+    level within 5 binomial sd of 5% (false failure ~1e-6)."""
+    rng = np.random.default_rng(5)
+    k, b, trials = 20, 64, 4000
+    corr = 0.8 * np.ones((k, k)) + 0.2 * np.eye(k)
+    chol = np.linalg.cholesky(corr)
+    p_h, p_diag = np.empty(trials), np.empty(trials)
+    n = np.full(b, 1.0)
+    for i in range(trials):
+        s = rng.standard_normal((b, k)) @ chol.T
+        m, cov = batch_covariance(s, n)
+        p_h[i] = hotelling(m, cov, b)
+        p_diag[i] = stats.chi2.sf(np.sum(m * m / np.diag(cov)), k)
+    sd = np.sqrt(0.05 * 0.95 / trials)
+    assert abs(np.mean(p_h < 0.05) - 0.05) < 5 * sd
+    assert abs(np.mean(p_diag < 0.05) - 0.05) > 5 * sd  # the reason for counting the correlation
