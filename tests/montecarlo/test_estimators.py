@@ -54,19 +54,24 @@ def test_choices_agree_with_default(kw):
     assert df >= 15 and p > 1e-4, (p, df)
 
 
-def test_nee_agrees_with_analog_strip():
-    """PlaneNEE and PlaneStrip estimate the same rectangles (here in one run, g = 0.5, eta = 1.4)."""
+def test_nee_agrees_with_analog_strip(batch_sums, paired):
+    """PlaneNEE and PlaneStrip estimate the same rectangles (here in one run, g = 0.5, eta = 1.4).
+    The two score the same photons, so they are differenced batch by batch and Hotelling's T²
+    counts their correlation and that between bins (tests/conftest.py ``paired``; failing below
+    1e-4, false-failure rate 1e-4 per order view)."""
+    from montecarlo.precision import batch_means
+
     spec = TallySpec(plane_strip=PlaneStrip(X, 0.5), plane_nee=PlaneNEE(X, 0.5), orders=2)
-    res = simulate(MEDIUM, THETA, 80_000, seed=3, tallies=spec, progress=False)
+    sums, n_b = batch_sums(MEDIUM, THETA, 80_000, 3, spec, batches=128)
     for order, df_min in (("all", 15), ("single", 3), ("order_2", 5), ("order_gt_2", 12)):
-        a, ea = res.value("plane_strip", order)
-        b, eb = res.value("plane_nee", order)
-        p, df = _chi2_p(a, ea, b, eb)
+        s, n = sums[f"plane_strip/{order}"], sums[f"plane_nee/{order}"]
+        (a, ea), (b, eb) = batch_means(s, n_b), batch_means(n, n_b)
+        p, df = paired(s, n, n_b, (a > 0) & (b > 0) & (ea < 0.3 * a) & (eb < 0.3 * b))
         assert df >= df_min and p > 1e-4, (order, p, df)
     # NEE is the lower-variance estimator of the two in every bin beyond the first mean free path
-    x = res.plane_profile(tally="plane_nee")[0]
+    x = 0.5 * (spec.plane_nee.x.edges[1:] + spec.plane_nee.x.edges[:-1])
     far = np.abs(x) > 1
-    assert np.all(res.value("plane_nee")[1][far] < res.value("plane_strip")[1][far])
+    assert np.all(batch_means(sums["plane_nee/all"], n_b)[1][far] < batch_means(sums["plane_strip/all"], n_b)[1][far])
 
 
 def test_nee_reach_roulette_unbiased():

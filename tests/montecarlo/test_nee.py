@@ -7,9 +7,18 @@ reflection); grazing incidence (80 deg, eta = 1.5); eta = 1.3 with g = 0.5, spli
 
 A unit test holds the estimator for one fixed vertex against a quadrature of its kernel.
 
-Statistics: chi-square of the bin differences over the bins whose relative standard errors are both
-< 0.3, failing when its survival probability is < 1e-4 (false-failure rate 1e-4 per test), plus
-|z| < 4 on three bins near the beam (6.3e-5 each): < 3e-4 per test in all. Fixed seeds.
+Statistics, over the bins whose relative standard errors are both < 0.3, failing when the
+survival probability is < 1e-4 (false-failure rate 1e-4 per test), plus |z| < 4 on three bins near
+the beam (6.3e-5 each): < 3e-4 per test in all. Fixed seeds.
+
+* Two tallies of one run score the same photons: their difference is taken batch by batch
+  (tests/conftest.py ``paired``), and Hotelling's T² over the bins uses the covariance of the
+  differences, which holds both the correlation of the two estimators (positive: treating them
+  as independent overstates the error of the difference and loses power) and that between bins.
+  Measured (8 seeds, 100,000 photons, sigma_a = 0.1, 45 deg): the paired error of the difference
+  is 0.94 (0.77-1.03) of the independent one; NEE scaled by 0.95 fails 88% of the paired tests
+  and 62% of the independent ones, and at 0.97, 12% of both.
+* Independent runs: chi-square of the bin differences with their combined standard errors.
 """
 
 import numpy as np
@@ -40,24 +49,42 @@ def _agree(a, ea, b, eb, df_min):
     assert np.all(np.abs(z) < 4), z
 
 
+#: batches of the paired runs: the covariance of k <= 25 bins is estimated on B - 1 = 127 dof
+PAIRED_BATCHES = 128
+
+
+def _paired_agree(sums, n_b, order, df_min, paired, near=True):
+    """NEE against the analog strip of the same photons, batch by batch (module docstring)."""
+    from montecarlo.precision import batch_covariance, batch_means
+
+    s, n = sums[f"plane_strip/{order}"], sums[f"plane_nee/{order}"]
+    (a, ea), (b, eb) = batch_means(s, n_b), batch_means(n, n_b)
+    ok = (a > 0) & (b > 0) & (ea < 0.3 * a) & (eb < 0.3 * b)
+    p, df = paired(s, n, n_b, ok)
+    assert df >= df_min and p > 1e-4, (order, p, df)
+    if near:
+        _, cov = batch_covariance((s - n)[:, NEAR], n_b)
+        z = (a - b)[NEAR] / np.sqrt(np.diag(cov))
+        assert np.all(np.abs(z) < 4), z
+
+
 @pytest.mark.parametrize("medium, theta, photons, df_min", [
     (Medium(1.0, 0.1), 45.0, 100_000, 15),
     (Medium(10.0, 0.1, 0.9, 1.5), 0.0, 40_000, 12),
     (Medium(1.0, 0.1, 0.0, 1.5), 80.0, 100_000, 15),
 ], ids=["g0-eta1-45deg", "g0.9-eta1.5", "grazing-80deg-eta1.5"])
-def test_mixture_agrees_with_analog_strip(medium, theta, photons, df_min):
+def test_mixture_agrees_with_analog_strip(medium, theta, photons, df_min, batch_sums, paired):
     spec = TallySpec(plane_strip=PlaneStrip(X, 0.5), plane_nee=PlaneNEE(X, 0.5))
-    res = simulate(medium, theta, photons, seed=21, tallies=spec, progress=False)
-    _agree(*res.value("plane_strip"), *res.value("plane_nee"), df_min)
+    sums, n_b = batch_sums(medium, theta, photons, 21, spec, batches=PAIRED_BATCHES)
+    _paired_agree(sums, n_b, "all", df_min, paired)
 
 
-def test_mixture_agrees_with_analog_strip_by_order():
+def test_mixture_agrees_with_analog_strip_by_order(batch_sums, paired):
     """eta = 1.3, g = 0.5: single scattering, second order and the rest each agree."""
     spec = TallySpec(plane_strip=PlaneStrip(X, 0.5), plane_nee=PlaneNEE(X, 0.5), orders=2)
-    res = simulate(Medium(1.0, 0.1, 0.5, 1.3), 30.0, 100_000, seed=22, tallies=spec, progress=False)
+    sums, n_b = batch_sums(Medium(1.0, 0.1, 0.5, 1.3), 30.0, 100_000, 22, spec, batches=PAIRED_BATCHES)
     for order, df_min in (("all", 15), ("single", 3), ("order_2", 5), ("order_gt_2", 12)):
-        p, df = _chi2(*res.value("plane_strip", order), *res.value("plane_nee", order))
-        assert df >= df_min and p > 1e-4, (order, p, df)
+        _paired_agree(sums, n_b, order, df_min, paired, near=False)
 
 
 def test_mixture_agrees_with_per_bin():
