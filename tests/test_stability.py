@@ -120,17 +120,29 @@ def test_continuity_as_eta_goes_to_one(name):
         np.testing.assert_allclose(near, at_one, rtol=ETA_JUMP.get(name, 1e-4))
 
 
+#: models with an integrable singularity at the entry point (single scattering ~1/r, Burley ~1/r,
+#: PBD ~ln r: its single-scattering term); every other model is finite there
+SINGULAR_AT_ENTRY = {"single-scattering", "burley", "photon-beam-diffusion"}
+
+
 @pytest.mark.parametrize("name", MODELS)
 def test_continuity_as_r_goes_to_zero(name):
-    """r -> 0: values stay finite; models finite at r = 0 converge to rd(0); models with an
-    integrable singularity (single scattering ~1/r, Burley ~1/r, PBD ~ln r) grow no faster than 1/r."""
+    """r -> 0: values stay finite; models finite at r = 0 converge to rd(0) (a smooth Rd moves by
+    O(r) or O(r²): at r = 1e-8 mean free paths by less than 1e-6 of rd(0), and the distance to
+    rd(0) shrinks as r does); models with an integrable singularity grow no faster than 1/r."""
     model, m = get_model(name), Medium(1.0, 0.01, 0.0, 1.3)
     r = np.geomspace(1e-8, 1e-2, 13)
     vals = model.rd(m, r, 0.0, 0.0)
     at0 = float(model.rd(m, 0.0, 0.0, 0.0))
     assert np.all(np.isfinite(vals)) and math.isfinite(at0)
-    # integrable: r Rd(r) stays bounded as r -> 0 (it tends to a constant for a 1/r singularity)
-    assert np.max(r * vals) <= 1.2 * (r * vals)[-1], r * vals
+    if name in SINGULAR_AT_ENTRY:
+        # integrable: r Rd(r) stays bounded as r -> 0 (it tends to a constant for a 1/r singularity)
+        assert np.max(r * vals) <= 1.2 * (r * vals)[-1], r * vals
+    else:
+        assert at0 > 0
+        gap = np.abs(vals / at0 - 1.0)
+        assert gap[0] < 1e-6, (gap, at0)
+        assert np.all(np.diff(gap) >= -1e-12), gap  # r grows along the array: the gap does not shrink
 
 
 @pytest.mark.parametrize("name", sorted(set(MODELS) - KNOWN_EXCESS - {"single-scattering"}))

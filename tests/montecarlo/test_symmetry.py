@@ -37,9 +37,22 @@ def test_mirror_symmetry_oblique():
     assert fwd > 1.2 * back
 
 
+def _rect_annulus_weights(x_edges, half_width, r_edges, n=400):
+    """W[k, j] = |rectangle k ∩ annulus j| / |rectangle k| for the strip's rectangles
+    [x_k, x_k+1] x [-half_width, half_width] (midpoint rule on n x n points: exact to ~1/n²
+    per unit of the boundary's length inside a rectangle)."""
+    w = np.zeros((len(x_edges) - 1, len(r_edges) - 1))
+    u = (np.arange(n) + 0.5) / n
+    for k in range(len(x_edges) - 1):
+        xs = x_edges[k] + (x_edges[k + 1] - x_edges[k]) * u
+        ys = half_width * (2 * u - 1)
+        r = np.hypot(xs[:, None], ys[None, :]).ravel()
+        w[k] = np.histogram(r, bins=r_edges)[0] / r.size
+    return w
+
+
 def test_radial_symmetry_normal_incidence():
-    """theta_i = 0: the map equals its transpose and its x-mirror; the strip profile is even in x;
-    the strip agrees with the radial profile's value at r = |x| for wide, flat bins."""
+    """theta_i = 0: the map equals its transpose and its x-mirror; the strip profile is even in x."""
     m = Medium(sigma_s=1.0, sigma_a=0.05, g=0.0, eta=1.3)
     spec = TallySpec(map2d=Map2D((-4, 4, 16), (-4, 4, 16)), plane_strip=PlaneStrip((-6, 6, 24), 0.5),
                      radial=Radial((0, 6, 12)))
@@ -53,6 +66,30 @@ def test_radial_symmetry_normal_incidence():
     x, s, se = res.plane_profile(tally="plane_strip")
     chi2, df = _chi2_pairs(s[:12], se[:12], s[::-1][:12], se[::-1][:12])
     assert df >= 8 and stats.chi2.sf(chi2, df) > P_MIN, (chi2, df)
+
+
+def test_strip_agrees_with_the_radial_profile(batch_sums, paired):
+    """theta_i = 0, Rd(x, y) = Rd(r): each strip bin equals the radial profile averaged over the
+    bin's rectangle, sum_j W_kj Rd_j with W_kj the share of rectangle k inside annulus j. Fine
+    annuli (0.05 wide: Rd taken flat across one moves a prediction by far less than its error)
+    out to r = 6 cover the bins |x| <= 5.5. Both tallies score the same photons, so prediction
+    and strip are differenced batch by batch and held by Hotelling's T² (false-failure rate
+    1e-4). A radial profile scaled by 0.95 fails (checked below on the same batches)."""
+    m = Medium(sigma_s=1.0, sigma_a=0.05, g=0.0, eta=1.3)
+    spec = TallySpec(plane_strip=PlaneStrip((-5.5, 5.5, 22), 0.5), radial=Radial((0, 6, 120)))
+    sums, n_b = batch_sums(m, 0.0, 200_000, 23, spec, batches=128)
+    strip = spec.plane_strip
+    w = _rect_annulus_weights(strip.x.edges, 0.5 * strip.width, spec.radial.r.edges)
+    assert np.allclose(w.sum(axis=1), 1.0)  # every rectangle lies inside r = 6
+    s = sums["plane_strip/all"]
+    pred = sums["radial/all"] @ w.T  # per batch, as the radial tally predicts each rectangle
+    from montecarlo.precision import batch_means
+
+    v, e = batch_means(s, n_b)
+    use = (v > 0) & (e < 0.3 * v)
+    p, df = paired(s, pred, n_b, use)
+    assert df >= 18 and p > P_MIN, (p, df)
+    assert paired(s, 0.95 * pred, n_b, use)[0] < P_MIN
 
 
 def test_radial_profile_mirrors_at_normal_incidence():
