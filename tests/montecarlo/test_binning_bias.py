@@ -9,7 +9,11 @@ sigma_s = 1, sigma_a = 0.01, g = 0, eta = 1.
 
 1. The prediction is checked against the measured ratio of a wide strip (w = 2) and a 10-degree
    sector to a narrow NEE strip (w = 0.1) in the same run, in the bins 1 <= |x| <= 4 where the
-   bias is large: chi-square, fail if its survival probability < 1e-4 (false-failure rate 1e-4).
+   bias is large. The tallies score the same photons, so the check is batch by batch: the
+   prediction says E[wide] = (1 + pred) E[narrow], and Hotelling's T² of wide - (1 + pred) narrow
+   over the batches counts the correlation of the two tallies and of neighbouring bins
+   (tests/conftest.py ``paired``); fail if its survival probability < 1e-4 (false-failure rate
+   1e-4 per tally; the radial profile behind ``pred`` is taken as exact, its errors are < 1%).
 2. With that method, the biases of the bins the suite uses (x bins of 0.5) are bounded. Measured
    (400k photons, two seeds):
 
@@ -34,7 +38,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from bssrdf_ref import Medium
 from montecarlo import PlaneNEE, PlaneSector, PlaneStrip, Radial, TallySpec, simulate
@@ -69,20 +72,20 @@ def _bias(rd, a, b, half_width=None, tan_phi=None, n=400):
     return (tot / area) / line - 1
 
 
-def test_predicted_bias_matches_measured(run):
+def test_predicted_bias_matches_measured(run, batch_sums, paired):
     rd = _rd_of_r(run)
     x, n, ne = run.plane_profile(tally="plane_nee")
     edges = run.arrays["plane_nee/x_edges"]
     sel = (np.abs(x) >= 1) & (np.abs(x) <= 4)
+    sums, n_b = batch_sums(run.medium, run.theta_i, run.photons, run.seed, run.tallies)  # run's own batches
     for tally, kw in (("plane_strip", dict(half_width=1.0)), ("plane_sector", dict(tan_phi=math.tan(math.radians(10))))):
         v, ve = run.value(tally)
         meas = v / n - 1
-        err = np.hypot(ve / v, ne / n) * (1 + meas)
         # reference for the narrow NEE strip itself (w = 0.1): its own, tiny, bias
         pred = np.array([(1 + _bias(rd, edges[i], edges[i + 1], **kw)) /
                          (1 + _bias(rd, edges[i], edges[i + 1], half_width=0.05)) - 1 for i in range(len(x))])
-        d = ((meas - pred) / err)[sel]
-        assert stats.chi2.sf(np.sum(d * d), sel.sum()) > 1e-4, (tally, meas[sel], pred[sel], err[sel])
+        p, df = paired(sums[f"{tally}/all"], (1 + pred) * sums["plane_nee/all"], n_b, sel)
+        assert df == 14 and p > 1e-4, (tally, p, meas[sel], pred[sel])
         if tally == "plane_strip":
             assert np.all(pred[sel] < -0.02)  # a 2-wide strip is visibly biased low at 1 <= |x| <= 4
 
