@@ -32,17 +32,19 @@ import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
 
 
-def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, splitting=False):
-    """Per-batch sums of a one-round run with the default estimator options: ({"<tally>/<view>":
-    (batches, ...) sums per bin area}, photons per batch). ``batch_means`` of them is what
-    ``simulate(medium, theta_i, photons, seed, tallies, batches=batches, splitting=...)`` reports."""
+def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, splitting=False, **options):
+    """Per-batch sums of a one-round run: ({"<tally>/<view>": (batches, ...) sums per bin area},
+    photons per batch). ``batch_means`` of them is what ``simulate(medium, theta_i, photons, seed,
+    tallies, batches=batches, splitting=True or None, **options)`` reports; ``options`` are
+    simulate's absorption, boundary, w_min, roulette_survival, max_events (default DEFAULTS)."""
     from montecarlo.kernel import D_PHOTONS, launch_parameters
     from montecarlo.rng import batch_states
     from montecarlo.simulate import DEFAULTS, Splitting, trace_batches, window_parameters
 
-    p = launch_parameters(medium, theta_i, absorption=DEFAULTS["absorption"], boundary=DEFAULTS["boundary"],
-                          w_min=DEFAULTS["w_min"], roulette_survival=DEFAULTS["roulette_survival"],
-                          max_events=DEFAULTS["max_events"])
+    keys = ("absorption", "boundary", "w_min", "roulette_survival", "max_events")
+    if set(options) - set(keys):
+        raise ValueError(f"options must be among {keys}; got {sorted(options)}")
+    p = launch_parameters(medium, theta_i, **{k: options.get(k, DEFAULTS[k]) for k in keys})
     wp = window_parameters(Splitting().resolve(medium, tallies) if splitting else None)
     n_b = np.full(batches, photons // batches, dtype=np.int64)
     n_b[: photons % batches] += 1  # as simulate splits a round
@@ -75,6 +77,26 @@ def paired_p(sums_a: np.ndarray, sums_b: np.ndarray, n_b: np.ndarray, use: np.nd
     d = (sums_a - sums_b)[:, use]
     m, cov = batch_covariance(d, n_b)
     return hotelling_p(m, cov, int(np.sum(np.asarray(n_b) > 0))), int(np.sum(use))
+
+
+def independent_p(sums_a, n_a, sums_b, n_b, use) -> tuple[float, int]:
+    """(Hotelling p, bins) of the difference of two independent runs of the same number of batches:
+    batch b of one against batch b of the other (independent, so any pairing is fair), per-batch
+    means differenced, so that the covariance of the bins of each run is counted."""
+    from montecarlo.precision import batch_covariance
+
+    n_a, n_b = np.asarray(n_a, dtype=float), np.asarray(n_b, dtype=float)
+    if n_a.shape != n_b.shape or np.any(n_a <= 0) or np.any(n_b <= 0):
+        raise ValueError("independent_p needs two runs of the same number of batches, every batch traced")
+    d = (sums_a / n_a[:, None] - sums_b / n_b[:, None])[:, use]
+    m, cov = batch_covariance(d, np.ones(len(n_a)))
+    return hotelling_p(m, cov, len(n_a)), int(np.sum(use))
+
+
+@pytest.fixture(scope="session")
+def independent():
+    """:func:`independent_p`."""
+    return independent_p
 
 
 @pytest.fixture(scope="session")

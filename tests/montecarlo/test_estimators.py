@@ -6,8 +6,11 @@
 * lateral splitting on vs off.
 
 Totals: z-test on the difference of two independent runs, |z| < 4 (false-failure rate 6.3e-5
-each). Profiles: chi-square of the bin differences over bins whose relative standard errors are
-both < 0.3, fail if the survival probability < 1e-4 (false-failure rate 1e-4 each).
+each). Profiles: Hotelling's T² of the bin differences over bins whose relative standard errors
+are both < 0.3, fail if the survival probability < 1e-4 (false-failure rate 1e-4 each). The
+covariance is that of the batch differences (tests/conftest.py): batch b of one independent run
+against batch b of the other, or the two tallies of one run batch by batch, so the correlation
+between bins (and between two estimators of the same photons) is counted.
 
 Which default is cheapest for a given error is measured in ``benchmarks/bench_tracer.py
 --estimators`` and stated in :mod:`montecarlo.simulate`.
@@ -15,7 +18,6 @@ Which default is cheapest for a given error is measured in ``benchmarks/bench_tr
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from bssrdf_ref import Medium
 from montecarlo import PlaneNEE, PlaneStrip, TallySpec, simulate
@@ -30,28 +32,31 @@ def _z(a, b):
     return (va - vb) / np.hypot(ea, eb)
 
 
-def _chi2_p(a, ea, b, eb):
-    ok = (a > 0) & (b > 0) & (ea < 0.3 * a) & (eb < 0.3 * b)
-    d = (a - b)[ok] / np.hypot(ea, eb)[ok]
-    return float(stats.chi2.sf(np.sum(d * d), ok.sum())), int(ok.sum())
+def _resolved(a, b):
+    """Bins of two ``batch_sums`` tallies (sums, n_b) whose relative standard errors are both < 0.3."""
+    from montecarlo.precision import batch_means
+
+    (va, ea), (vb, eb) = batch_means(*a), batch_means(*b)
+    return (va > 0) & (vb > 0) & (ea < 0.3 * va) & (eb < 0.3 * vb)
 
 
-def _run(seed, **kw):
-    spec = TallySpec(plane_strip=PlaneStrip(X, 0.5))
-    return simulate(MEDIUM, THETA, 80_000, seed=seed, tallies=spec, progress=False, **kw)
+def _profiles_agree(a, b, independent, key, df_min):
+    """Hotelling over the resolved bins of two independent runs (``batch_sums`` results)."""
+    (sa, na), (sb, nb) = a, b
+    p, df = independent(sa[key], na, sb[key], nb, _resolved((sa[key], na), (sb[key], nb)))
+    assert df >= df_min and p > 1e-4, (p, df)
 
 
 @pytest.mark.parametrize("kw", [dict(absorption="implicit"), dict(boundary="split"),
                                 dict(absorption="implicit", boundary="split")])
-def test_choices_agree_with_default(kw):
-    ref = _run(1)
-    alt = _run(2, **kw)
+def test_choices_agree_with_default(kw, batch_sums, independent):
+    from montecarlo.precision import batch_means
+
+    spec = TallySpec(plane_strip=PlaneStrip(X, 0.5))
+    ref, alt = batch_sums(MEDIUM, THETA, 80_000, 1, spec), batch_sums(MEDIUM, THETA, 80_000, 2, spec, **kw)
     for order in ("all", "single", "multiple"):
-        assert abs(_z(ref.total(order), alt.total(order))) < 4, order
-    a, ea = ref.value("plane_strip")
-    b, eb = alt.value("plane_strip")
-    p, df = _chi2_p(a, ea, b, eb)
-    assert df >= 15 and p > 1e-4, (p, df)
+        assert abs(_z(batch_means(ref[0][f"total/{order}"], ref[1]), batch_means(alt[0][f"total/{order}"], alt[1]))) < 4
+    _profiles_agree(ref, alt, independent, "plane_strip/all", 15)
 
 
 def test_nee_agrees_with_analog_strip(batch_sums, paired):
@@ -74,25 +79,25 @@ def test_nee_agrees_with_analog_strip(batch_sums, paired):
     assert np.all(batch_means(sums["plane_nee/all"], n_b)[1][far] < batch_means(sums["plane_strip/all"], n_b)[1][far])
 
 
-def test_nee_reach_roulette_unbiased():
+def test_nee_reach_roulette_unbiased(batch_sums, independent):
     """A short reach (heavy roulette of far bins) changes nothing but the variance."""
     spec_a = TallySpec(plane_nee=PlaneNEE(X, 0.5, reach=2.0))
     spec_b = TallySpec(plane_nee=PlaneNEE(X, 0.5, reach=float("inf")))
-    a = simulate(MEDIUM, THETA, 40_000, seed=4, tallies=spec_a, progress=False)
-    b = simulate(MEDIUM, THETA, 40_000, seed=5, tallies=spec_b, progress=False)
-    p, df = _chi2_p(*a.value("plane_nee"), *b.value("plane_nee"))
-    assert df >= 20 and p > 1e-4, (p, df)
+    _profiles_agree(batch_sums(MEDIUM, THETA, 40_000, 4, spec_a), batch_sums(MEDIUM, THETA, 40_000, 5, spec_b),
+                    independent, "plane_nee/all", 20)
 
 
-def test_lateral_splitting_unbiased():
+def test_lateral_splitting_unbiased(batch_sums, independent):
     m = Medium(sigma_s=1.0, sigma_a=0.02)
     spec = TallySpec(plane_nee=PlaneNEE((-10.25, 10.25, 41), 0.5))
     a = simulate(m, 45.0, 40_000, seed=6, tallies=spec, progress=False)
     b = simulate(m, 45.0, 10_000, seed=7, tallies=spec, progress=False, splitting=True)
     assert b.stats["tracks"] > b.photons  # it did split
     assert abs(_z(a.total(), b.total())) < 4
-    p, df = _chi2_p(*a.value("plane_nee"), *b.value("plane_nee"))
-    assert df >= 35 and p > 1e-4, (p, df)
+    # 41 bins: 128 batches, so that the covariance of up to 41 bins is estimated on enough of them
+    _profiles_agree(batch_sums(m, 45.0, 40_000, 6, spec, batches=128),
+                    batch_sums(m, 45.0, 10_000, 7, spec, batches=128, splitting=True), independent,
+                    "plane_nee/all", 35)
     e = b.energy()
     assert sum(e[k][0] for k in ("escaped", "absorbed", "cut_off", "specular")) == pytest.approx(1.0, abs=1e-12)
     # far bins: splitting gives smaller relative errors per photon

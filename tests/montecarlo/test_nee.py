@@ -18,7 +18,9 @@ the beam (6.3e-5 each): < 3e-4 per test in all. Fixed seeds.
   Measured (8 seeds, 100,000 photons, sigma_a = 0.1, 45 deg): the paired error of the difference
   is 0.94 (0.77-1.03) of the independent one; NEE scaled by 0.95 fails 88% of the paired tests
   and 62% of the independent ones, and at 0.97, 12% of both.
-* Independent runs: chi-square of the bin differences with their combined standard errors.
+* Independent runs of the same number of batches: batch b of one differenced with batch b of
+  the other (tests/conftest.py ``independent``), Hotelling's T² again, so that the correlation
+  between the bins of each run is counted.
 """
 
 import numpy as np
@@ -28,7 +30,7 @@ from scipy import stats
 
 from bssrdf_ref import Medium
 from bssrdf_ref.fresnel import fresnel_reflectance
-from montecarlo import PlaneNEE, PlaneStrip, TallySpec, simulate
+from montecarlo import PlaneNEE, PlaneStrip, TallySpec
 from montecarlo.rng import batch_states
 from montecarlo.tallies import nee_point
 
@@ -36,16 +38,25 @@ X = (-6.25, 6.25, 25)
 NEAR = [10, 12, 14]  # bins centred at -1, 0, 1
 
 
-def _chi2(a, ea, b, eb):
-    ok = (a > 0) & (b > 0) & (ea < 0.3 * a) & (eb < 0.3 * b)
-    d = (a - b)[ok] / np.hypot(ea, eb)[ok]
-    return float(stats.chi2.sf(np.sum(d * d), ok.sum())), int(ok.sum())
+def _resolved(sums, n_b, key_a, key_b):
+    """Bins whose relative standard errors are both < 0.3 (the batch means close to Gaussian)."""
+    from montecarlo.precision import batch_means
+
+    (a, ea), (b, eb) = batch_means(sums[0][key_a], n_b[0]), batch_means(sums[1][key_b], n_b[1])
+    return (a > 0) & (b > 0) & (ea < 0.3 * a) & (eb < 0.3 * b)
 
 
-def _agree(a, ea, b, eb, df_min):
-    p, df = _chi2(a, ea, b, eb)
+def _agree(run_a, run_b, df_min, independent, key="plane_nee/all"):
+    """Two independent runs (``batch_sums`` results) agree: Hotelling over the resolved bins, and
+    |z| < 4 in the three bins near the beam."""
+    from montecarlo.precision import batch_covariance
+
+    (sa, na), (sb, nb) = run_a, run_b
+    ok = _resolved((sa, sb), (na, nb), key, key)
+    p, df = independent(sa[key], na, sb[key], nb, ok)
     assert df >= df_min and p > 1e-4, (p, df)
-    z = (a - b)[NEAR] / np.hypot(ea, eb)[NEAR]
+    m, cov = batch_covariance((sa[key] / na[:, None] - sb[key] / nb[:, None])[:, NEAR], np.ones(len(na)))
+    z = m / np.sqrt(np.diag(cov))
     assert np.all(np.abs(z) < 4), z
 
 
@@ -87,23 +98,20 @@ def test_mixture_agrees_with_analog_strip_by_order(batch_sums, paired):
         _paired_agree(sums, n_b, order, df_min, paired, near=False)
 
 
-def test_mixture_agrees_with_per_bin():
+def test_mixture_agrees_with_per_bin(batch_sums, independent):
     """The two next-event methods, independent runs (g = 0, eta = 1, 45 deg: per-bin is well behaved)."""
     m = Medium(1.0, 0.1)
-    new = simulate(m, 45.0, 60_000, seed=23, tallies=TallySpec(plane_nee=PlaneNEE(X, 0.5)), progress=False)
-    old = simulate(m, 45.0, 30_000, seed=24, tallies=TallySpec(plane_nee=PlaneNEE(X, 0.5, method="per-bin")),
-                   progress=False)
-    _agree(*new.value("plane_nee"), *old.value("plane_nee"), 20)
+    new = batch_sums(m, 45.0, 60_000, 23, TallySpec(plane_nee=PlaneNEE(X, 0.5)))
+    old = batch_sums(m, 45.0, 30_000, 24, TallySpec(plane_nee=PlaneNEE(X, 0.5, method="per-bin")))
+    _agree(new, old, 20, independent)
 
 
-def test_mixture_roulette_and_cone_change_only_the_variance():
+def test_mixture_roulette_and_cone_change_only_the_variance(batch_sums, independent):
     """A short reach (most vertices rouletted) against no roulette at all, eta = 1.5 (cone culling on)."""
     m = Medium(1.0, 0.1, 0.0, 1.5)
-    a = simulate(m, 30.0, 60_000, seed=25, tallies=TallySpec(plane_nee=PlaneNEE(X, 0.5, reach=0.5)),
-                 progress=False)
-    b = simulate(m, 30.0, 60_000, seed=26, tallies=TallySpec(plane_nee=PlaneNEE(X, 0.5, reach=float("inf"))),
-                 progress=False)
-    _agree(*a.value("plane_nee"), *b.value("plane_nee"), 20)
+    a = batch_sums(m, 30.0, 60_000, 25, TallySpec(plane_nee=PlaneNEE(X, 0.5, reach=0.5)))
+    b = batch_sums(m, 30.0, 60_000, 26, TallySpec(plane_nee=PlaneNEE(X, 0.5, reach=float("inf"))))
+    _agree(a, b, 20, independent)
 
 
 def test_manifest_without_method_reads_as_per_bin():
