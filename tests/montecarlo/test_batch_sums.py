@@ -13,11 +13,13 @@ SPEC = TallySpec(plane_strip=PlaneStrip((-3.25, 3.25, 13), 0.5), plane_nee=Plane
                  orders=2)
 
 
-@pytest.mark.parametrize("splitting", [False, True])
-def test_batch_sums_reduce_to_what_simulate_reports(batch_sums, splitting):
+@pytest.mark.parametrize("splitting, options", [(False, {}), (True, {}),
+                                                (False, dict(absorption="implicit", boundary="split"))])
+def test_batch_sums_reduce_to_what_simulate_reports(batch_sums, splitting, options):
     m = Medium(1.0, 0.2, 0.3, 1.3)
-    res = simulate(m, 30.0, 6_403, seed=8, tallies=SPEC, progress=False, splitting=True if splitting else None)
-    sums, n_b = batch_sums(m, 30.0, 6_403, 8, SPEC, splitting=splitting)
+    res = simulate(m, 30.0, 6_403, seed=8, tallies=SPEC, progress=False, splitting=True if splitting else None,
+                   **options)
+    sums, n_b = batch_sums(m, 30.0, 6_403, 8, SPEC, splitting=splitting, **options)
     assert n_b.sum() == 6_403 and set(sums) == {k for k in res.arrays if k.count("/") == 1 and "edges" not in k and not k.startswith("energy")}
     for key, s in sums.items():
         v, e = batch_means(s, n_b)

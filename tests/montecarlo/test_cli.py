@@ -190,8 +190,8 @@ def test_ctrl_c_on_a_real_trace(tmp_path):
     """SIGINT to a running ``bssrdf-ref trace`` (10 s in: imports, compiled kernels from the numba
     cache and a few finished batches): the finished batches are stored as a partial run and the
     exit code is 130. The run is sized so that no machine finishes it in 10 s (4e8 photons, about
-    15 minutes on 2 cores here) while its 4,096 batches (1e5 photons, under a second each here)
-    finish within them: the sleep is a generous margin, not a timing claim."""
+    35 minutes on 2 cores here) while its 4,096 batches (1e5 photons, about 1 s each on one core
+    here) finish within them: the sleep is a generous margin, not a timing claim."""
     path = tmp_path / "big.npz"
     p = subprocess.Popen([sys.executable, "-m", "bssrdf_ref.cli", "trace", "--sigma-s", "1", "--sigma-a", "0.01",
                           "--photons", "400000000", "--batches", "4096", "--output", str(path)],

@@ -4,13 +4,13 @@ import math
 
 import numpy as np
 import pytest
-from scipy import integrate
+from scipy import integrate, stats
 
 from bssrdf_ref import Medium
 from bssrdf_ref.integrate import gauss_panels
 from bssrdf_ref.models import get_model
 from bssrdf_ref.render import Frame, Light, exitance_image
-from montecarlo.disk_source import aligned_map, convolve_map, rectangle_disk_overlap, trace_disk_image
+from montecarlo.disk_source import aligned_map, convolve_map, default_oversample, rectangle_disk_overlap, trace_disk_image
 
 
 def _overlap_by_chords(x0, x1, y0, y1, r):
@@ -91,14 +91,21 @@ def test_large_disk_centre_sees_the_tracer_total():
 
 
 def test_two_seeds_agree_within_the_propagated_errors():
-    """Independent traces differ by no more than their propagated standard errors allow (an upper
-    bound, multinomial counts): the RMS of the pixels' z-scores is <= 1.3 and > 0.3."""
+    """Independent traces differ by no more than their propagated standard errors allow. Pixels
+    whose disks overlap share map bins and are correlated, so the test uses the four pixels
+    (1, 1), (1, 6), (6, 1), (6, 6): 2.5 apart, more than the disk's diameter (2) plus a bin,
+    they share none. Their sum of z² against chi-square(4), one-sided: the propagated error is an
+    upper bound (multinomial counts, module docstring), which makes the false-failure rate at most
+    1e-4; for the same reason a lower bound would have no stated rate and is not tested."""
     m = Medium(1.0, 0.3)
     light, fr = Light("disk", 1.0, 45.0), Frame(2.0, 8)
     a = trace_disk_image(m, light, fr, photons=20_000, seed=1)
     b = trace_disk_image(m, light, fr, photons=20_000, seed=2, frames=2)
     z = (a.image - b.image) / np.hypot(a.stderr, b.stderr)
-    assert 0.3 < np.sqrt(np.mean(z ** 2)) <= 1.3
+    c = fr.centres
+    pick = np.ix_([1, 6], [1, 6])
+    assert c[6] - c[1] > 2 * light.radius + 2 * fr.spacing / default_oversample(m, fr)
+    assert np.sum(z[pick] ** 2) < stats.chi2.isf(1e-4, 4), z[pick]
 
 
 def test_sky_and_bad_input():

@@ -31,13 +31,13 @@ def test_batch_means_equal_batches_is_the_spread_of_the_batch_means():
 
 def test_grubbs_critical_has_its_nominal_rate():
     """Normal batch sums: the flag fires at the stated rate (1e-4 per bin). 40,000 bins give ~4
-    expected flags; failing above 20 (Poisson tail 3e-8) or the critical value's own check
+    expected flags; failing above 20 (Poisson tail 2e-9) or the critical value's own check
     against a simulated quantile would be a wrong formula."""
     rng = np.random.default_rng(1)
     s = rng.normal(10.0, 1.0, (64, 40_000))
     flags = heavy_tail(s, np.full(64, 100.0))[2]
     assert flags.sum() <= 20
-    # at the 1e-2 level the rate is measurable: 400 expected of 40,000, |z| < 5
+    # at the 1e-2 level the rate is measurable: 400 expected of 40,000, |z| < 5 (two-sided 5.7e-7)
     g = heavy_tail(s, np.full(64, 100.0))[1]
     rate = np.mean(g > grubbs_critical(64, 1e-2))
     assert abs(rate - 1e-2) < 5 * math.sqrt(1e-2 / 40_000)
@@ -65,7 +65,7 @@ def test_unequal_batches_are_not_flagged_for_their_size():
     n = np.where(np.arange(64) < 32, 8.0, 1.0) * 1000
     s = rng.normal(n[:, None], np.sqrt(n)[:, None], (64, 20_000))
     share, _, flag = heavy_tail(s, n)
-    assert flag.sum() <= 12  # 2 expected
+    assert flag.sum() <= 12  # 2 expected; Poisson(2) exceeds 12 with probability 2e-7
     # the largest batch's share per photon: near 1/64, not the 8/(32 * 9) share of its photons
     assert np.median(share) < 1.2 / 64
 
@@ -122,7 +122,8 @@ def test_fraction_target_stops_sooner():
 
 
 def test_time_limit_stops_and_says_so():
-    """A 0.1% target in every bin out to 16 (about 1e10 photons, hours here) stopped by a 1.5 s limit.
+    """A 0.1% target in every bin out to 16 stopped by a 1.5 s limit (the target needs over 1e9
+    photons: the 1% paper panel at 45 deg took 2.3e7 with splitting, and 100 times that is hours here).
     The 60 s bound is generous on purpose (no timing claim, the machine may be loaded): a run that
     ignored the limit would go on for hours."""
     m = Medium(1.0, 0.01)
@@ -137,7 +138,7 @@ def test_time_limit_stops_and_says_so():
 
 
 def test_ctrl_c_stops_a_long_run_early():
-    """SIGINT 1 s into a run of 5e7 long walks (α' = 0.999, ~1e4 scatterings a photon: hours here)
+    """SIGINT 1 s into a run of 5e7 long walks (α' = 0.999, ~900 scatterings a photon: 2.5 h here)
     stops it with a small share of its photons traced. The 60 s bound is generous on purpose (no
     timing claim on a loaded machine): an interrupt that was not served would leave the run going
     for hours. How fast Ctrl-C is served is a figure for benchmarks/, not a test."""
