@@ -45,7 +45,8 @@ from .phase import spin
 from .tallies import NEE_MIXTURE, TG_NCLS, TG_NEE_METHOD, TG_NEE_NX, fresnel_unpolarized, nee_geometry, nee_per_bin, \
     nee_point, score_exit
 from .variance.hooks import collision_window
-from .variance.windows import V_CELLS, V_HEADER, V_KIND, V_MAX_SPLIT, V_STACK, V_SURVIVAL, apply_window
+from .variance.windows import V_CELLS, V_HEADER, V_KIND, V_MAX_SPLIT, V_MAX_TRACKS, V_STACK, V_SURVIVAL, \
+    apply_window
 
 __all__ = ["trace_batch", "trace_chunk", "launch_parameters", "kernel_modules", "P_SIZE", "D_NAMES"]
 
@@ -150,7 +151,8 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     upper bound into copies that scatter independently, or plays Russian roulette with one below
     the lower bound (this replaces the w_min roulette). Bounds are relative to the launch weight
     T12. Copies wait on a stack of the window's ``max_stack`` rows; a split that would overflow
-    it is not made (still unbiased).
+    it, or give the photon's family more than the window's ``max_tracks`` tracks, is not made
+    (still unbiased: the family is rouletted as before, never dropped).
     """
     sigma_t = p[P_SIGMA_T]
     albedo = p[P_ALBEDO]
@@ -172,6 +174,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     n_cells = int(wp[V_CELLS])
     ww_max_split = int(wp[V_MAX_SPLIT])
     stack_size = max(int(wp[V_STACK]), 1)
+    max_tracks = int(wp[V_MAX_TRACKS])  # per photon and its copies; 0: only the stack bounds them
     stack = np.empty((stack_size, 8))
     ww = np.empty((n_cells, 3))  # per cell: lower bound, upper bound, survival weight (absolute)
     for c in range(n_cells):
@@ -206,8 +209,10 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
         w = w0
         n = np.int64(0)
         sp = 0
+        family = 0
         while True:  # one track (the photon, then each waiting copy)
             tracks += 1
+            family += 1
             while True:
                 # ---- hop
                 s = hop_length(sigma_t, rng)
@@ -265,8 +270,11 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                     # ---- weight window (hook "collision"): split a heavy photon, roulette a light one
                     if windows:
                         cell = collision_window(x, y, z, ux, uy, uz, wp)
+                        room = stack_size - sp + 1
+                        if max_tracks > 0:
+                            room = min(room, max_tracks - family - sp + 1)
                         ncopy, w, balance = apply_window(w, ww[cell, 0], ww[cell, 1], ww[cell, 2], ww_max_split,
-                                                         stack_size - sp + 1, rng)
+                                                         room, rng)
                         if ncopy == 0:
                             absorbed += balance
                             roulette += balance

@@ -167,7 +167,7 @@ def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
         raise ValueError("a target needs a spatial tally (plane_nee, plane_strip, plane_sector, radial or map2d); "
                          f"this run tallies {', '.join(tallies.active()) or 'only the total'}")
     opts = _estimator_options(absorption, boundary, batches, max_events, w_min, roulette_survival, photons)
-    opts["variance"], wp = _variance.prepare(variance, medium, tallies)
+    opts["variance"], wp = _variance.prepare(variance, medium, tallies, theta_i)
     if target is not None:
         opts["target"] = target.inputs()
     n_threads_max = numba.config.NUMBA_NUM_THREADS

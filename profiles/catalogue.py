@@ -77,7 +77,7 @@ class Scene:
 
     def expected_variance(self) -> dict | None:
         """The variance record a run of this scene makes (:func:`montecarlo.variance.record`; None when off)."""
-        return _variance.record(self.variance, self.medium, self.tally_spec())
+        return _variance.record(self.variance, self.medium, self.tally_spec(), self.theta_i)
 
     @property
     def length_scale(self) -> float:

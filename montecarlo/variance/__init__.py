@@ -8,8 +8,8 @@ Every technique is one module of this package and gives three things:
 
 * **a validated, frozen configuration**: a frozen dataclass with a class attribute ``name``
   (its key in :data:`TECHNIQUES`), ``resolve(medium, tallies) -> dict`` (the parameters for a
-  scene, defaults filled in, ``ValueError`` naming a bad one), ``windows(medium, tallies) ->
-  WeightWindows`` (its weight windows, :mod:`montecarlo.variance.windows`), and
+  scene, defaults filled in, ``ValueError`` naming a bad one), ``windows(medium, tallies,
+  theta_i) -> WeightWindows`` (its weight windows, :mod:`montecarlo.variance.windows`), and
   ``to_dict()`` / ``from_dict()``;
 * **a kernel hook called at a named point** of the walk (:mod:`montecarlo.variance.hooks`):
   today the ``collision`` point, where the photon's window cell is looked up and
@@ -50,15 +50,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import hooks, splitting, windows
+from . import adjoint, hooks, splitting, windows
+from .adjoint import AdjointWindows
 from .splitting import Splitting
 from .windows import WeightWindows, WindowGenerator, off_vector
 
-__all__ = ["TECHNIQUES", "Splitting", "WeightWindows", "WindowGenerator", "configuration", "record", "prepare",
+__all__ = ["TECHNIQUES", "Splitting", "AdjointWindows", "WeightWindows", "WindowGenerator", "configuration", "record", "prepare",
            "recorded", "parse", "kernel_modules", "mesh_types", "names", "off_vector"]
 
 #: the techniques by name: name -> module (its ``TECHNIQUE`` is the configuration class)
-TECHNIQUES = {"splitting": splitting}
+TECHNIQUES = {"splitting": splitting, "adjoint": adjoint}
 
 
 def names() -> list[str]:
@@ -86,8 +87,9 @@ def _record(name: str, params: dict, ww: WeightWindows | None) -> dict:
     return {"method": name, **params, **({"windows": ww.digest()} if ww is not None else {})}
 
 
-def prepare(variance, medium, tallies) -> tuple[dict | None, np.ndarray]:
-    """(record, kernel window vector) of a ``variance=`` argument for ``medium`` and ``tallies``.
+def prepare(variance, medium, tallies, theta_i: float = 0.0) -> tuple[dict | None, np.ndarray]:
+    """(record, kernel window vector) of a ``variance=`` argument for ``medium``, ``tallies`` and
+    the incidence angle ``theta_i`` (degrees).
 
     The record is JSON-safe: the technique's name (``method``), its resolved parameters and the
     digest of its weight windows (``windows``); None for analog transport."""
@@ -95,13 +97,13 @@ def prepare(variance, medium, tallies) -> tuple[dict | None, np.ndarray]:
     if cfg is None:
         return None, off_vector()
     params = cfg.resolve(medium, tallies)
-    ww = cfg.windows(medium, tallies)
+    ww = cfg.windows(medium, tallies, theta_i)
     return _record(cfg.name, params, ww), (off_vector() if ww is None else ww.vector())
 
 
-def record(variance, medium, tallies) -> dict | None:
+def record(variance, medium, tallies, theta_i: float = 0.0) -> dict | None:
     """What a run with this ``variance=`` argument records (:func:`prepare`'s first part)."""
-    return prepare(variance, medium, tallies)[0]
+    return prepare(variance, medium, tallies, theta_i)[0]
 
 
 def recorded(options: dict) -> dict | None:

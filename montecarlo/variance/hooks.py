@@ -12,12 +12,14 @@ from __future__ import annotations
 
 from numba import njit
 
+from .adjoint import depth_lateral_cell
 from .splitting import lateral_level
 from .windows import MESH_KINDS, V_KIND
 
 __all__ = ["collision_window"]
 
 _LATERAL = MESH_KINDS["lateral_levels"]
+_DEPTH_LATERAL = MESH_KINDS["depth_lateral"]
 
 
 @njit(cache=True, inline="always")
@@ -27,4 +29,6 @@ def collision_window(x, y, z, ux, uy, uz, wv):
     kind = wv[V_KIND]
     if kind == _LATERAL:
         return lateral_level(x, y, wv)
+    if kind == _DEPTH_LATERAL:
+        return depth_lateral_cell(x, y, z, wv)
     return 0

@@ -110,8 +110,8 @@ class Splitting:
         return {"kappa": kappa, "power": float(self.power), "rho0": rho0, "rho_max": rho_max, "plane": plane,
                 "max_level": _max_level(self.max_level)}
 
-    def windows(self, medium, tallies) -> WeightWindows:
-        """The weight windows of this configuration for ``medium`` and ``tallies``."""
+    def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
+        """The weight windows of this configuration for ``medium`` and ``tallies`` (the same at every ``theta_i``)."""
         return lateral_windows(**self.resolve(medium, tallies))
 
     def to_dict(self) -> dict:

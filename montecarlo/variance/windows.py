@@ -17,7 +17,7 @@ so one window serves every incidence angle and index of the scene's medium.
   :func:`montecarlo.variance.hooks.collision_window`.
 
 The kernel vector (float64): ``[mesh kind, survival ratio, max split, max waiting copies, number
-of cells, MESH_SLOTS mesh parameters, lower bounds (cells), upper bounds (cells)]``; all zero
+of cells, max tracks per photon (0: no cap), MESH_SLOTS mesh parameters, lower bounds (cells), upper bounds (cells)]``; all zero
 (kind 0) when no window is used.
 """
 
@@ -33,16 +33,16 @@ from numba import njit
 from ..rng import uniform
 
 __all__ = ["WeightWindows", "WindowGenerator", "apply_window", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
-           "V_CELLS", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector", "MESH_KINDS"]
+           "V_CELLS", "V_MAX_TRACKS", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector", "MESH_KINDS"]
 
 # kernel vector layout
-V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS = range(5)
-V_MESH = 5
+V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS, V_MAX_TRACKS = range(6)
+V_MESH = 6
 MESH_SLOTS = 8
 V_HEADER = V_MESH + MESH_SLOTS
 
 #: mesh kinds the kernel knows (montecarlo.variance.hooks.collision_window dispatches on the code)
-MESH_KINDS = {"lateral_levels": 1}
+MESH_KINDS = {"lateral_levels": 1, "depth_lateral": 2}
 
 
 def off_vector() -> np.ndarray:
@@ -74,12 +74,16 @@ class WeightWindows:
     max_stack : int
         Most copies waiting per photon, >= 1 (default 4096); a photon that would overflow it is
         not split (unbiased: splitting is optional).
+    max_tracks : int or None
+        Most tracks one photon and its copies may make (None: no cap but the stack's); past it
+        the family is no longer split, only rouletted, so the work per photon is bounded and
+        nothing is biased.
     """
 
     _frozen = False
 
     def __init__(self, mesh, lower_bounds, upper_bounds=None, upper_bound_ratio=None, survival_ratio=2.0,
-                 max_split=64, max_stack=4096):
+                 max_split=64, max_stack=4096, max_tracks=None):
         self.mesh = mesh
         self.lower_bounds = lower_bounds
         if (upper_bounds is None) == (upper_bound_ratio is None):
@@ -93,6 +97,7 @@ class WeightWindows:
         self.survival_ratio = survival_ratio
         self.max_split = max_split
         self.max_stack = max_stack
+        self.max_tracks = max_tracks
         self._frozen = True
 
     def __setattr__(self, name, value):
@@ -165,12 +170,21 @@ class WeightWindows:
     def max_stack(self, v):
         object.__setattr__(self, "_max_stack", _integer("max_stack", v, 1))
 
+    @property
+    def max_tracks(self) -> int | None:
+        return self._max_tracks
+
+    @max_tracks.setter
+    def max_tracks(self, v):
+        object.__setattr__(self, "_max_tracks", None if v is None else _integer("max_tracks", v, 1))
+
     # ---- serialization, comparison, digest ----------------------------------------------------
     def to_dict(self) -> dict:
         """JSON-safe description (bounds as lists of floats; exact: ``repr`` round-trips floats)."""
         return {"mesh": self.mesh.to_dict(), "lower_bounds": [float(v) for v in self.lower_bounds],
                 "upper_bounds": [float(v) for v in self.upper_bounds], "survival_ratio": self.survival_ratio,
-                "max_split": self.max_split, "max_stack": self.max_stack}
+                "max_split": self.max_split, "max_stack": self.max_stack,
+                **({} if self.max_tracks is None else {"max_tracks": self.max_tracks})}
 
     @classmethod
     def from_dict(cls, d: dict, mesh_types: dict | None = None) -> "WeightWindows":
@@ -184,7 +198,8 @@ class WeightWindows:
         if kind not in mesh_types:
             raise ValueError(f"weight windows mesh kind must be one of {sorted(mesh_types)}; got {kind!r}")
         return cls(mesh_types[kind].from_dict(d["mesh"]), d["lower_bounds"], upper_bounds=d["upper_bounds"],
-                   survival_ratio=d["survival_ratio"], max_split=d["max_split"], max_stack=d["max_stack"])
+                   survival_ratio=d["survival_ratio"], max_split=d["max_split"], max_stack=d["max_stack"],
+                   max_tracks=d.get("max_tracks"))
 
     def __eq__(self, other) -> bool:
         return isinstance(other, WeightWindows) and self.to_dict() == other.to_dict()
@@ -209,6 +224,7 @@ class WeightWindows:
         v[V_MAX_SPLIT] = self.max_split
         v[V_STACK] = self.max_stack
         v[V_CELLS] = n
+        v[V_MAX_TRACKS] = 0 if self.max_tracks is None else self.max_tracks
         par = self.mesh.parameters()
         v[V_MESH:V_MESH + len(par)] = par
         v[V_HEADER:V_HEADER + n] = self.lower_bounds

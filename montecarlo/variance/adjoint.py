@@ -1,0 +1,234 @@
+"""Adjoint windows: FW-CADIS weight windows in depth and lateral position from a diffusion adjoint (issue 15).
+
+By reciprocity, the importance of a photon at depth d = -z and lateral position (x, y) for a
+surface bin b at (x_b, 0) is, to diffusion accuracy, the exitance at the bin due to a point
+source at the photon: the half-space dipole (Farrell, Patterson & Wilson 1992; Jensen et al.
+2001, eq. 5 with the real source at depth d),
+
+    G(d, ρ) = 1/(4π) [ d (1 + σtr r1) e^(-σtr r1) / r1³ + (d + 2 z_b)(1 + σtr r2) e^(-σtr r2) / r2³ ],
+    r1 = sqrt(ρ² + d²),  r2 = sqrt(ρ² + (d + 2 z_b)²),  z_b = 2 A D,  ρ = sqrt((x - x_b)² + y²),
+
+with A = (1 + F_dr)/(1 - F_dr) and Egan & Hilgeman's fit of F_dr. FW-CADIS (Wagner, Peplow &
+Mosher 2014) weights each bin's adjoint source by the inverse of its forward response, so that
+the relative errors come out even across the bins:
+
+    φ†(x, y, d) = Σ_b G(d, ρ_b) / R̂_b  +  w_total T(d) / R̂_total,
+
+where R̂_b = G(d_s, |x_b - x_s|) is the same dipole seen from the first collision of the beam
+(depth d_s = cos θt / σt', offset x_s = sin θt / σt'), T(d) = (e^(-σtr d) + e^(-σtr (d + 2 z_b)))/2
+is the dipole's total escape from depth d, and the total counts like ``total_weight`` bins.
+CADIS (Wagner & Haghighat 1998) then sets the window centres w̄ = R / φ†, R = ∫ q φ† (the
+source's importance along the refracted beam, q(s) = σt e^(-σt s)), so that a photon is born
+inside its window.
+
+The windows live on a regular mesh in x, |y| and depth (:class:`DepthLateral`) over the plane
+tally's reach; outside it a photon takes the nearest cell. Window [w̄/2, 2 w̄], survival w̄,
+at most ``max_split`` copies per split; w̄ is clamped to [2^-``max_gain``, 2^``max_gain``] of
+the launch weight, and the kernel stops splitting a photon's family once it has ``max_tracks``
+tracks (the family is still rouletted, so nothing is biased).
+
+* configuration: :class:`AdjointWindows`;
+* kernel hook: :func:`depth_lateral_cell`, called through
+  :func:`montecarlo.variance.hooks.collision_window`;
+* registry entry: :data:`TECHNIQUE` (``"adjoint"``), and the window generator method ``"fw_cadis"``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numba import njit
+
+from .windows import V_MESH, WeightWindows, WindowGenerator
+
+__all__ = ["AdjointWindows", "DepthLateral", "depth_lateral_cell", "dipole_green", "TECHNIQUE"]
+
+# mesh parameter slots in the kernel vector (after V_MESH)
+M_X0, M_INV_DX, M_NX, M_INV_DY, M_NY, M_INV_DZ, M_NZ = range(7)
+
+
+def _boundary_a(eta: float) -> float:
+    """A = (1 + F_dr)/(1 - F_dr) with Egan & Hilgeman's fit of the diffuse Fresnel reflectance F_dr(η)."""
+    f = -1.440 / eta ** 2 + 0.710 / eta + 0.668 + 0.0636 * eta if eta != 1.0 else 0.0
+    return (1.0 + f) / (1.0 - f)
+
+
+def dipole_green(depth, rho, sigma_tr, zb):
+    """Exitance at lateral distance ``rho`` from a unit point source at ``depth`` (module docstring)."""
+    d = np.maximum(depth, 1e-6)
+    zv = d + 2.0 * zb
+    r1 = np.sqrt(rho * rho + d * d)
+    r2 = np.sqrt(rho * rho + zv * zv)
+    return (d * (1 + sigma_tr * r1) * np.exp(-sigma_tr * r1) / r1 ** 3
+            + zv * (1 + sigma_tr * r2) * np.exp(-sigma_tr * r2) / r2 ** 3) / (4 * math.pi)
+
+
+@dataclass(frozen=True)
+class AdjointWindows:
+    """FW-CADIS weight windows from the dipole adjoint (module docstring).
+
+    Parameters (``None``: from the scene): ``nx``, ``ny``, ``nz`` mesh cells in x, |y| and depth;
+    ``y_max``, ``depth_max`` the mesh's extent (default 4 and 8 transport mean free paths);
+    ``r_min`` the distance from the entry point inside which bins do not drive the importance
+    (default 0.5 mean free path, the catalogue's counted range); ``total_weight`` how many bins the
+    total counts as (default 1); ``max_split`` copies per split; ``max_gain`` the clamp of the
+    window centres in octaves; ``max_tracks`` tracks per photon family past which it is no longer
+    split.
+    """
+
+    nx: int = 66
+    ny: int = 8
+    nz: int = 16
+    y_max: float | None = None
+    depth_max: float | None = None
+    r_min: float | None = None
+    total_weight: float = 1.0
+    max_split: int = 16
+    max_gain: int = 20
+    max_tracks: int = 4096
+
+    name = "adjoint"
+
+    def resolve(self, medium, tallies) -> dict:
+        """The mesh and weighting for ``medium`` and ``tallies``, validated."""
+        plane = next((getattr(tallies, n) for n in ("plane_nee", "plane_strip", "plane_sector")
+                      if getattr(tallies, n) is not None), None)
+        if plane is None:
+            raise ValueError("adjoint windows need a plane-of-incidence tally (plane_nee, plane_strip or "
+                             "plane_sector) to weight")
+        mfp = medium.mean_free_path
+        for name in ("nx", "ny", "nz", "max_split", "max_gain", "max_tracks"):
+            v = getattr(self, name)
+            lo = 2 if name == "max_split" else 1
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise ValueError(f"adjoint {name} must be an integer >= {lo}; got {v!r}")
+        if self.nx * self.ny * self.nz > 200_000:
+            raise ValueError(f"adjoint mesh must have at most 200000 cells; got {self.nx * self.ny * self.nz}")
+        out = {"x0": float(plane.x.start), "x1": float(plane.x.stop), "nx": int(self.nx),
+               "y_max": 4.0 * mfp if self.y_max is None else float(self.y_max), "ny": int(self.ny),
+               "depth_max": 8.0 * mfp if self.depth_max is None else float(self.depth_max), "nz": int(self.nz),
+               "r_min": 0.5 * mfp if self.r_min is None else float(self.r_min),
+               "total_weight": float(self.total_weight), "max_split": int(self.max_split),
+               "max_gain": int(self.max_gain), "max_tracks": int(self.max_tracks)}
+        for name in ("y_max", "depth_max"):
+            if not (math.isfinite(out[name]) and out[name] > 0):
+                raise ValueError(f"adjoint {name} must be finite and > 0; got {out[name]}")
+        for name in ("r_min", "total_weight"):
+            if not (math.isfinite(out[name]) and out[name] >= 0):
+                raise ValueError(f"adjoint {name} must be finite and >= 0; got {out[name]}")
+        return out
+
+    def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
+        """The FW-CADIS windows for ``medium`` and ``tallies`` (module docstring)."""
+        return fw_cadis_windows(medium, tallies, theta_i, **self.resolve(medium, tallies))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "AdjointWindows":
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"adjoint options must be among {sorted(cls.__dataclass_fields__)}; got {sorted(unknown)}")
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class DepthLateral:
+    """A regular mesh in x (``nx`` cells over [x0, x1]), |y| (``ny`` over [0, y_max]) and depth
+    (``nz`` over [0, depth_max]); cell index (ix ny + iy) nz + iz, points outside take the nearest cell."""
+
+    x0: float
+    x1: float
+    nx: int
+    y_max: float
+    ny: int
+    depth_max: float
+    nz: int
+
+    kind = "depth_lateral"
+
+    @property
+    def n_cells(self) -> int:
+        return self.nx * self.ny * self.nz
+
+    def centres(self):
+        """(x, |y|, depth) cell centres, each of shape (nx, ny, nz)."""
+        x = self.x0 + (np.arange(self.nx) + 0.5) * (self.x1 - self.x0) / self.nx
+        y = (np.arange(self.ny) + 0.5) * self.y_max / self.ny
+        d = (np.arange(self.nz) + 0.5) * self.depth_max / self.nz
+        return np.meshgrid(x, y, d, indexing="ij")
+
+    def parameters(self) -> list[float]:
+        return [self.x0, self.nx / (self.x1 - self.x0), float(self.nx), self.ny / self.y_max, float(self.ny),
+                self.nz / self.depth_max, float(self.nz)]
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "DepthLateral":
+        return cls(**{k: v for k, v in d.items() if k != "kind"})
+
+
+def importance(medium, theta_i, mesh: DepthLateral, bins_x, total_weight) -> tuple[np.ndarray, float]:
+    """(φ† on the mesh's cell centres, the source importance R) of the module docstring."""
+    st = math.sin(math.radians(theta_i)) / medium.eta
+    ct = math.sqrt(max(1.0 - st * st, 0.0))
+    sig_tr = max(medium.sigma_tr, 0.05 / medium.mean_free_path)
+    zb = 2.0 * _boundary_a(medium.eta) * medium.diffusion_coefficient
+    ell = medium.mean_free_path
+
+    def phi(x, y, d):
+        out = np.zeros(np.broadcast(x, y, d).shape)
+        for xb, rb in zip(bins_x, r_hat):
+            out += dipole_green(d, np.hypot(x - xb, y), sig_tr, zb) / rb
+        if total_weight > 0:
+            out += total_weight * 0.5 * (np.exp(-sig_tr * d) + np.exp(-sig_tr * (d + 2 * zb))) / t_hat
+        return out
+
+    r_hat = dipole_green(ct * ell, np.abs(np.asarray(bins_x) - st * ell), sig_tr, zb)
+    t_hat = 0.5 * (np.exp(-sig_tr * ct * ell) + np.exp(-sig_tr * (ct * ell + 2 * zb)))
+    x, y, d = mesh.centres()
+    adj = phi(x, y, d)
+    s = (np.arange(256) + 0.5) * (12.0 / medium.sigma_t) / 256  # the first-collision density along ω12
+    q = medium.sigma_t * np.exp(-medium.sigma_t * s) * (12.0 / medium.sigma_t) / 256
+    source = float(np.sum(q * phi(s * st, 0.0 * s, s * ct)) / np.sum(q))
+    return adj, source
+
+
+def fw_cadis_windows(medium, tallies, theta_i, x0, x1, nx, y_max, ny, depth_max, nz, r_min, total_weight,
+                     max_split, max_gain, max_tracks) -> WeightWindows:
+    """Windows [w̄/2, 2 w̄] with w̄ = R / φ† (module docstring), relative to the launch weight."""
+    plane = next(getattr(tallies, n) for n in ("plane_nee", "plane_strip", "plane_sector")
+                 if getattr(tallies, n) is not None)
+    edges = plane.x.edges
+    xc = 0.5 * (edges[1:] + edges[:-1])
+    bins = xc[np.abs(xc) >= r_min]
+    mesh = DepthLateral(x0, x1, nx, y_max, ny, depth_max, nz)
+    adj, source = importance(medium, theta_i, mesh, bins, total_weight)
+    centre = np.clip(source / adj, 2.0 ** -max_gain, 2.0 ** max_gain).reshape(-1)
+    return WeightWindows(mesh, 0.5 * centre, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=max_split,
+                         max_stack=4096, max_tracks=max_tracks)
+
+
+WindowGenerator.register("fw_cadis", lambda medium, tallies, theta_i=0.0, **kw:
+                         AdjointWindows(**kw).windows(medium, tallies, theta_i))
+
+
+@njit(cache=True, inline="always")
+def depth_lateral_cell(x, y, z, wv):
+    """Cell of :class:`DepthLateral` for a photon at (x, y, z); ``wv`` is the kernel's window vector."""
+    nx = int(wv[V_MESH + M_NX])
+    ny = int(wv[V_MESH + M_NY])
+    nz = int(wv[V_MESH + M_NZ])
+    ix = min(max(int((x - wv[V_MESH + M_X0]) * wv[V_MESH + M_INV_DX]), 0), nx - 1)
+    iy = min(int(abs(y) * wv[V_MESH + M_INV_DY]), ny - 1)
+    iz = min(int(-z * wv[V_MESH + M_INV_DZ]), nz - 1)
+    return (ix * ny + iy) * nz + iz
+
+
+#: the registry entry (montecarlo.variance.TECHNIQUES)
+TECHNIQUE = AdjointWindows
