@@ -46,7 +46,7 @@ def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, varian
     if set(options) - set(keys):
         raise ValueError(f"options must be among {keys}; got {sorted(options)}")
     p = launch_parameters(medium, theta_i, **{k: options.get(k, DEFAULTS[k]) for k in keys})
-    wp = techniques.prepare(variance, medium, tallies)[1]
+    wp = techniques.prepare(variance, medium, tallies, theta_i)[1]
     n_b = np.full(batches, photons // batches, dtype=np.int64)
     n_b[: photons % batches] += 1  # as simulate splits a round
     diag, raw = trace_batches(p, tallies.geometry(), wp, batch_states(seed, batches, 0), n_b, tallies.shapes())

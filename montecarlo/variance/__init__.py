@@ -4,6 +4,10 @@
 name (its default configuration), or a technique's configuration object, e.g.
 ``variance=Splitting(kappa=0.3)``. A technique changes variances only, never expected values.
 
+Techniques: ``"splitting"`` (:mod:`~montecarlo.variance.splitting`, a lateral importance; the
+catalogue's choice) and ``"adjoint"`` (:mod:`~montecarlo.variance.adjoint`, FW-CADIS windows
+from the dipole adjoint in depth and lateral position; measured in benchmarks/estimators.md).
+
 Every technique is one module of this package and gives three things:
 
 * **a validated, frozen configuration**: a frozen dataclass with a class attribute ``name``
