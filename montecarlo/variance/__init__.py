@@ -133,14 +133,8 @@ def kernel_modules() -> list:
 
 
 def mesh_types() -> dict:
-    """Window mesh classes by kind, from the registered techniques' modules."""
-    out = {}
-    for m in TECHNIQUES.values():
-        for v in vars(m).values():
-            kind = getattr(v, "kind", None)
-            if isinstance(v, type) and isinstance(kind, str) and hasattr(v, "from_dict"):
-                out[kind] = v
-    return out
+    """Window mesh classes by kind, as the registered techniques' modules declare them."""
+    return dict(windows.MESH_TYPES)
 
 
 def parse(entry):

@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from .windows import V_MESH, WeightWindows, WindowGenerator
+from .windows import V_MESH, WeightWindows, WindowGenerator, register_mesh
 
 __all__ = ["AdjointWindows", "DepthLateral", "depth_lateral_cell", "dipole_green", "TECHNIQUE"]
 
@@ -135,6 +135,7 @@ class AdjointWindows:
         return cls(**d)
 
 
+@register_mesh
 @dataclass(frozen=True)
 class DepthLateral:
     """A regular mesh in x (``nx`` cells over [x0, x1]), |y| (``ny`` over [0, y_max]) and depth

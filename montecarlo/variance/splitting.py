@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from .windows import V_MESH, WeightWindows, WindowGenerator
+from .windows import V_MESH, WeightWindows, WindowGenerator, register_mesh
 
 __all__ = ["Splitting", "LateralLevels", "lateral_level", "lateral_windows", "TECHNIQUE"]
 
@@ -135,6 +135,7 @@ def _max_level(v) -> int:
     return int(v)
 
 
+@register_mesh
 @dataclass(frozen=True)
 class LateralLevels:
     """The mesh of lateral splitting: cell ``j + max_level`` holds the photons whose importance

@@ -33,7 +33,7 @@ from numba import njit
 from ..rng import uniform
 
 __all__ = ["WeightWindows", "WindowGenerator", "apply_window", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
-           "V_CELLS", "V_MAX_TRACKS", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector", "MESH_KINDS"]
+           "V_CELLS", "V_MAX_TRACKS", "MESH_TYPES", "register_mesh", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector", "MESH_KINDS"]
 
 # kernel vector layout
 V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS, V_MAX_TRACKS = range(6)
@@ -43,6 +43,18 @@ V_HEADER = V_MESH + MESH_SLOTS
 
 #: mesh kinds the kernel knows (montecarlo.variance.hooks.collision_window dispatches on the code)
 MESH_KINDS = {"lateral_levels": 1, "depth_lateral": 2}
+
+
+#: mesh classes by kind, as the technique modules register them (:func:`register_mesh`)
+MESH_TYPES: dict = {}
+
+
+def register_mesh(cls):
+    """Make a mesh class known to :meth:`WeightWindows.from_dict` (its ``kind`` must be in :data:`MESH_KINDS`)."""
+    if cls.kind not in MESH_KINDS:
+        raise ValueError(f"mesh kind must be one of {sorted(MESH_KINDS)}; got {cls.kind!r}")
+    MESH_TYPES[cls.kind] = cls
+    return cls
 
 
 def off_vector() -> np.ndarray:
@@ -189,11 +201,8 @@ class WeightWindows:
     @classmethod
     def from_dict(cls, d: dict, mesh_types: dict | None = None) -> "WeightWindows":
         """Inverse of :meth:`to_dict`; ``mesh_types`` maps a mesh kind to its class (default: the
-        registered techniques' meshes, :func:`montecarlo.variance.mesh_types`)."""
-        if mesh_types is None:
-            from . import mesh_types as registered
-
-            mesh_types = registered()
+        meshes the technique modules registered with :func:`register_mesh`)."""
+        mesh_types = MESH_TYPES if mesh_types is None else mesh_types
         kind = d["mesh"].get("kind")
         if kind not in mesh_types:
             raise ValueError(f"weight windows mesh kind must be one of {sorted(mesh_types)}; got {kind!r}")
