@@ -73,7 +73,7 @@ def test_a_worker_lost_mid_run_changes_nothing():
                     os.kill(pids[victim], signal.SIGKILL)
                     killed.append(busy[victim])
                     return
-                done.wait(0.01)
+                done.wait(0.05)
 
         watcher = threading.Thread(target=kill_when_busy, daemon=True)
         watcher.start()
