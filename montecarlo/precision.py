@@ -53,7 +53,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import stats
 
-__all__ = ["Target", "batch_means", "batch_covariance", "heavy_tail", "grubbs_critical", "HEAVY_TAIL_ALPHA", "bin_distances",
+__all__ = ["Target", "batch_means", "batch_covariance", "heavy_tail", "grubbs_critical", "HEAVY_TAIL_ALPHA",
+           "bin_distances",
            "target_status", "TargetStatus", "next_round",
            "target_tallies"]
 

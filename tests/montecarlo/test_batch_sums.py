@@ -20,7 +20,8 @@ def test_batch_sums_reduce_to_what_simulate_reports(batch_sums, splitting, optio
     res = simulate(m, 30.0, 6_403, seed=8, tallies=SPEC, progress=False, splitting=True if splitting else None,
                    **options)
     sums, n_b = batch_sums(m, 30.0, 6_403, 8, SPEC, splitting=splitting, **options)
-    assert n_b.sum() == 6_403 and set(sums) == {k for k in res.arrays if k.count("/") == 1 and "edges" not in k and not k.startswith("energy")}
+    views = {k for k in res.arrays if k.count("/") == 1 and "edges" not in k and not k.startswith("energy")}
+    assert n_b.sum() == 6_403 and set(sums) == views
     for key, s in sums.items():
         v, e = batch_means(s, n_b)
         np.testing.assert_allclose(v, res.arrays[key], rtol=1e-12, atol=0, err_msg=key)

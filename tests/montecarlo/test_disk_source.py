@@ -10,7 +10,8 @@ from bssrdf_ref import Medium
 from bssrdf_ref.integrate import gauss_panels
 from bssrdf_ref.models import get_model
 from bssrdf_ref.render import Frame, Light, exitance_image
-from montecarlo.disk_source import aligned_map, convolve_map, default_oversample, rectangle_disk_overlap, trace_disk_image
+from montecarlo.disk_source import (aligned_map, convolve_map, default_oversample, rectangle_disk_overlap,
+                                    trace_disk_image)
 
 
 def _overlap_by_chords(x0, x1, y0, y1, r):

@@ -216,9 +216,10 @@ def test_error_bars_are_honest_near_middle_and_far(batch_sums):
         assert bins >= 300, (name, bins)
         q = float(z2[use].sum()) / bins
         lo, hi, nu = _pair_band((z2 * use).sum(axis=1), bins, PAIR_ALPHA / len(ranges))
-        split = {lab: (float(z2[use & f].mean()), int((use & f).sum())) for lab, f in (("unflagged", ~fl), ("flagged", fl))
-                 if (use & f).any()}
-        print(f"{name}: chi2/dof = {q:.3f} over {bins} bins, band [{lo:.3f}, {hi:.3f}] (nu = {nu:.0f}); by flag {split}")
+        split = {lab: (float(z2[use & f].mean()), int((use & f).sum()))
+                 for lab, f in (("unflagged", ~fl), ("flagged", fl)) if (use & f).any()}
+        print(f"{name}: chi2/dof = {q:.3f} over {bins} bins, band [{lo:.3f}, {hi:.3f}] (nu = {nu:.0f}); "
+              f"by flag {split}")
         assert lo <= q <= hi, (name, q, bins, lo, hi)
 
 

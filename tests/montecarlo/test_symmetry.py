@@ -5,8 +5,8 @@ standard error < 0.3, so the batch means are close to Gaussian), df = number of 
 it fails if the chi-square survival probability is below 1e-4 (false-failure rate 1e-4 per test).
 Mirrored bins of one analog tally are nearly independent: a photon exits once, so two bins'
 counts covary by -N p_i p_j (multinomial), which raises the variance of their difference by the
-share p_j of one bin (at most 2.5% here, next to the beam) over the sum of their variances, so the bins are compared as
-independent. The strip against the radial profile is a paired test (two tallies of the same
+share p_j of one bin (at most 2.5% here, next to the beam) over the sum of their variances, so
+the bins are compared as independent. The strip against the radial profile is a paired test (two tallies of the same
 exits), done batch by batch.
 """
 
