@@ -192,7 +192,9 @@ def test_error_bars_are_honest_near_middle_and_far(batch_sums):
     batches of the same photons the far chi-square/dof is 0.99 (200 runs) against 1.06 with 64
     (Student's t on 63 dof alone gives 1.03). A split by the flag is printed, not tested:
     selecting on the batches themselves has no stated rate. Error bars 10% too small would put
-    the middle and far ranges at 1.26 and 1.32, outside their bands."""
+    the middle and far ranges at 1.26 and 1.32, outside their bands (upper ends 1.24 and 1.21);
+    10% too large, at 0.84 and 0.88, just inside (the lower ends 0.83 and 0.87): the test has
+    less power against error bars that are too large."""
     from montecarlo.precision import batch_means, heavy_tail
 
     m = Medium(1.0, 0.05)
