@@ -247,7 +247,11 @@ def _advice_cell(row, key) -> str:
 
 
 def _pct_cell(v):
-    return "n/a" if v is None or not np.isfinite(v) else f"{100 * v:.1f}"
+    """A percentage; "non-finite" for an infinite error (profiles.compare: a NaN or infinite model
+    bin), "n/a" where nothing was compared."""
+    if v is None or np.isnan(v):
+        return "n/a"
+    return "non-finite" if np.isinf(v) else f"{100 * v:.1f}"
 
 
 def _markdown(scene_rows, model_rows, costs, notes) -> str:
@@ -289,6 +293,8 @@ def _markdown(scene_rows, model_rows, costs, notes) -> str:
 
 
 def _colour(v) -> str:
+    if v is not None and np.isinf(v):
+        return "#fcae91"
     if v is None or not np.isfinite(v):
         return "#eeeeee"
     if v <= 0.05:
