@@ -119,3 +119,12 @@ def test_advise_traces_a_medium_no_scene_is_near(tiny_report):
     for m, r, st in a.candidates:
         if st == "ok":
             assert r == pytest.approx(ev.comparison(m, "traced-medium").rms_rel_error)
+
+
+def test_a_non_finite_error_is_not_shown_as_not_compared():
+    """profiles.compare makes a NaN or infinite model bin an infinite error: the tables say so."""
+    from reports.summary import _colour, _pct_cell
+
+    assert _pct_cell(float("inf")) == "non-finite"
+    assert _pct_cell(None) == _pct_cell(float("nan")) == "n/a"
+    assert _colour(float("inf")) == _colour(10.0) != _colour(None)
