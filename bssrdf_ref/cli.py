@@ -22,9 +22,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
+import tempfile
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -34,7 +37,7 @@ from .validation import require_finite
 
 __all__ = ["main", "build_parser", "Parser", "parse_range", "parse_names", "add_medium_arguments",
            "medium_from_args", "format_profile", "write_output", "add_model_commands", "add_profile_source",
-           "allow_negative_ranges", "COMMANDS_GROUP", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
+           "allow_negative_ranges", "parse_count", "check_writable", "plural", "COMMANDS_GROUP", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
 
 COMMANDS_GROUP = "bssrdf_ref.commands"
 EXIT_BAD_INPUT = 2
@@ -89,6 +92,50 @@ def parse_range(text: str, name: str = "x") -> np.ndarray:
     return np.linspace(start, stop, n)
 
 
+def parse_count(text: str) -> int:
+    """An argparse ``type`` for a count: an integer as typed, also in the forms ``1e6``,
+    ``1_000_000`` or ``2.5e5`` (any whole number); a fraction or a non-number is refused."""
+    s = str(text).strip().replace("_", "")
+    try:
+        return int(s)
+    except ValueError:
+        pass
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number such as 1000000 or 1e6; got {text!r}") from None
+    if not (np.isfinite(v) and v == int(v)):
+        raise argparse.ArgumentTypeError(f"must be a whole number such as 1000000 or 1e6; got {text!r}")
+    return int(v)
+
+
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """``1 thread``, ``2 threads``."""
+    return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
+def check_writable(path, option: str = "--output") -> Path:
+    """``path`` as a Path once a file can be written there (its folder is made if missing):
+    ``ValueError`` naming ``option`` otherwise, so that a run is refused before it starts rather
+    than lost when it ends."""
+    p = Path(path)
+    if not str(path).strip():
+        raise ValueError(f"{option} must name a file")
+    if p.is_dir():
+        raise ValueError(f"{option} {path}: is a directory; give a file name")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=p.parent)
+        os.close(fd)
+        os.unlink(probe)
+        if p.exists() and not os.access(p, os.W_OK):
+            raise PermissionError(f"[Errno 13] Permission denied: '{p}'")
+    except OSError as exc:
+        why = exc.strerror or str(exc)
+        raise ValueError(f"{option} {path}: cannot be written there ({why}); nothing was run") from None
+    return p
+
+
 def _parse_values(text: str, name: str) -> np.ndarray:
     """One number, or START:STOP:N (:func:`parse_range`)."""
     if ":" in str(text):
@@ -139,9 +186,12 @@ def write_output(text: str, output: str | None, out=None) -> None:
     """Write ``text`` to the file ``output``, or to ``out`` (default stdout) when it is None."""
     if output is None:
         (sys.stdout if out is None else out).write(text)
-    else:
+        return
+    try:
         with open(output, "w", encoding="utf-8") as fh:
             fh.write(text)
+    except OSError as exc:
+        raise ValueError(f"--output {output}: cannot be written ({exc.strerror or exc})") from None
 
 
 def format_profile(fmt: str, model: str, medium: Medium, theta_i: float, x, y, rd, rd_stderr=None) -> str:
@@ -189,6 +239,8 @@ def _cmd_profile(args) -> int:
 
     model = get_model(args.model)
     medium = medium_from_args(args)
+    if args.output is not None:
+        check_writable(args.output)
     theta_i = 0.0 if args.theta_i is None else args.theta_i
     x = parse_range(args.x, "x") if args.x is not None else np.linspace(-16.0, 16.0, 321)
     y = _parse_values("0" if args.y is None else args.y, "y")
@@ -312,6 +364,19 @@ def main(argv: list[str] | None = None) -> int:
         except KeyboardInterrupt:
             print("bssrdf-ref: interrupted", file=sys.stderr)
             return EXIT_INTERRUPTED
+        except BrokenPipeError:  # the reader went away (`bssrdf-ref scenes | head -2`): stop quietly
+            _quiet_stdout()
+            return 0
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush finds no closed pipe."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout is not a file (a test's capture)
+        pass
 
 
 if __name__ == "__main__":  # python -m bssrdf_ref.cli: run the importable module's main, the one the

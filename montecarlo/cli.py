@@ -20,12 +20,12 @@ import sys
 
 import numpy as np
 
-from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_source, allow_negative_ranges,
-                            medium_from_args, write_output)
+from bssrdf_ref.cli import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, add_medium_arguments, add_profile_source,
+                            allow_negative_ranges, check_writable, medium_from_args, parse_count, plural, write_output)
 from bssrdf_ref.cli import parse_range as parse_points
 
 __all__ = ["add_commands", "add_trace_parser", "add_trace_arguments", "run_trace", "add_profile_mc_options",
-           "run_profile_mc", "parse_range", "allow_negative_ranges"]
+           "run_profile_mc", "load_run", "bins_comment", "check_run_options", "check_floor", "parse_range", "allow_negative_ranges"]
 
 TRACE_EXAMPLE = """example:
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.01 --theta-i 45 --photons 1000000 --seed 1 --output run.npz
@@ -69,7 +69,7 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     allow_negative_ranges(p)
     add_medium_arguments(p)
     p.add_argument("--theta-i", type=float, default=0.0, help="incidence angle in degrees, [0, 90) (default 0)")
-    p.add_argument("--photons", type=int, default=None,
+    p.add_argument("--photons", type=parse_count, default=None,
                    help="number of photons (>= batches); with --target-error the first round (default 1024 per batch)")
     p.add_argument("--seed", type=int, default=0, help="non-negative seed (default 0)")
     t = p.add_argument_group("tallies")
@@ -97,7 +97,8 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     e.add_argument("--boundary", choices=("split", "stochastic"), default=None, help="default stochastic (measured fastest)")
     e.add_argument("--max-events", type=int, default=None, help="scatterings per photon before cut-off (1e6)")
     e.add_argument("--batches", type=int, default=None, help="batches, >= 32 (default 64)")
-    e.add_argument("--threads", type=int, default=None, help="numba threads (default all; results do not depend on it)")
+    e.add_argument("--threads", type=int, default=None,
+                   help="numba threads (default all; results do not depend on it; not with --scheduler)")
     e.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the batches on dask.distributed: 'local' (a LocalCluster, one worker per core) or "
                         "tcp://host:port of a running scheduler (needs the [dask] extra; results do not depend on it)")
@@ -131,7 +132,8 @@ def tallies_from_args(args, choice: dict):
 
 
 def target_from_args(args):
-    """The :class:`montecarlo.Target` of ``--target-error/--floor/--time-limit``, or None."""
+    """The :class:`montecarlo.Target` of ``--target-error/--floor/--time-limit``, or None;
+    ``ValueError`` naming the option as typed."""
     from .precision import Target
 
     if args.target_error is None:
@@ -141,7 +143,40 @@ def target_from_args(args):
         if args.photons is None:
             raise ValueError("trace needs --photons N or --target-error E")
         return None
-    return Target(args.target_error, floor=1e-8 if args.floor is None else args.floor, time_limit=args.time_limit)
+    e, f, t = args.target_error, args.floor, args.time_limit
+    if not (math.isfinite(e) and 0.0 < e < 1.0):
+        raise ValueError(f"--target-error must be a relative standard error in (0, 1), e.g. 0.01; got {e:g}")
+    if f is not None and not (math.isfinite(f) and f > 0.0):
+        raise ValueError(f"--floor must be a finite Rd > 0, e.g. 1e-8; got {f:g}")
+    if t is not None and not (math.isfinite(t) and t > 0.0):
+        raise ValueError(f"--time-limit must be a finite number of seconds > 0 (leave it out for no limit); got {t:g}")
+    return Target(e, floor=1e-8 if f is None else f, time_limit=t)
+
+
+def check_floor(target, spec) -> None:
+    """Refuse a ``--floor`` above anything a counted bin can hold (:func:`montecarlo.precision.floor_bound`)."""
+    from .precision import floor_bound
+
+    if target is None:
+        return
+    top = floor_bound(target, spec)
+    if target.floor > top:
+        raise ValueError(f"--floor {target.floor:g}: no bin can reach it (Rd integrates to at most 1, so a bin of "
+                         f"this grid holds at most {top:.3g}); the target would count no bin")
+
+
+def check_run_options(args) -> None:
+    """The options of ``trace`` that need no medium, checked before any work."""
+    if args.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0; got {args.seed}")
+    if args.photons is not None and args.photons < 1:
+        raise ValueError(f"--photons must be a whole number >= 1; got {args.photons}")
+    if args.threads is not None:
+        if args.scheduler is not None:
+            raise ValueError("--threads is for local threads; with --scheduler the cluster's workers set their own "
+                             "threads (dask worker --nthreads)")
+        if args.threads < 1:
+            raise ValueError(f"--threads must be an integer >= 1; got {args.threads}")
 
 
 def run_trace(args, out=None) -> int:
@@ -150,35 +185,52 @@ def run_trace(args, out=None) -> int:
     from .estimators import choose
     from .simulate import DEFAULTS, simulate
 
+    from .precision import NoBinsCounted
+    from .result import run_paths
+
     out = sys.stdout if out is None else out
+    check_run_options(args)
     medium = medium_from_args(args)
     target = target_from_args(args)
     grid = parse_range(args.grid, "--grid")
     choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])))
     spec = tallies_from_args(args, choice)
+    check_floor(target, spec)
     split = choice["splitting"] if args.split is None else args.split
     opt = {k: getattr(args, k) for k in ("absorption", "boundary", "max_events", "batches") if getattr(args, k) is not None}
     opt = {k: opt.get(k, DEFAULTS[k]) for k in ("absorption", "boundary", "max_events", "batches")}
-    if not str(args.output):
-        raise ValueError("--output must name a file")
+    for p in run_paths(check_writable(args.output)):  # the .npz and the .json manifest beside it
+        check_writable(p)
     from .distributed import scheduler
 
-    with scheduler(args.scheduler) as client:
-        res = simulate(medium, args.theta_i, args.photons, args.seed, tallies=spec, threads=args.threads,
-                       progress=not args.quiet, splitting=True if split else None, target=target, client=client,
-                       **opt)
+    try:
+        with scheduler(args.scheduler) as client:
+            res = simulate(medium, args.theta_i, args.photons, args.seed, tallies=spec, threads=args.threads,
+                           progress=not args.quiet, splitting=True if split else None, target=target, client=client,
+                           **opt)
+    except NoBinsCounted as exc:
+        raise ValueError(f"--floor {exc.floor:g}: {exc}; nothing was saved") from None
+    except KeyboardInterrupt:
+        print(f"bssrdf-ref: interrupted before a batch finished: nothing was saved ({args.output} not written)",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     path = res.save(args.output)
     out.write(res.target_line())
     t, te = res.total()
     s = res.stats
     ran = s.get("ran_on", {})
-    where = (f"{ran['workers']} dask workers ({ran['scheduler']})" if "workers" in ran else f"{s['threads']} threads")
+    where = (f"{plural(ran['workers'], 'dask worker')} ({ran['scheduler']})" if "workers" in ran
+             else plural(s["threads"], "thread"))
     print(f"Rd total = {t:.6g} ± {te:.2g}  (single {res.total('single')[0]:.6g}, multiple "
           f"{res.total('multiple')[0]:.6g}; specular {res.energy()['specular'][0]:.6g} not included)", file=out)
     print(f"{res.photons} photons{' (interrupted: partial run)' if res.partial else ''} in {s['runtime_s']:.2f} s "
           f"on {where}: {s['photons_per_s']:.3g} photons/s, {s['events_per_s']:.3g} events/s", file=out)
     print(f"wrote {path} and {path.with_suffix('.json')}", file=out)
-    return EXIT_INTERRUPTED if res.partial else 0
+    if res.partial:
+        print(f"bssrdf-ref: interrupted: the {res.photons:,d} photons of the finished batches are saved in {path} "
+              "as a partial run", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return 0
 
 
 # ---- profile mc ------------------------------------------------------------------------------------
@@ -186,19 +238,24 @@ def add_profile_mc_options(group) -> None:
     """The options of ``profile mc`` beside the shared ``--x``, ``--format``, ``--output`` (all default None)."""
     group.add_argument("--run", metavar="RUN.npz", help="stored run (.npz from `bssrdf-ref trace`)")
     group.add_argument("--order", default=None, help="all (default), single, multiple (or order_K with --orders K)")
-    group.add_argument("--tally", default=None, choices=("plane_nee", "plane_strip", "plane_sector", "radial"),
-                       help="which stored tally (default: plane_nee, else plane_strip, plane_sector, radial at "
-                            "normal incidence)")
+    group.add_argument("--tally", default=None, metavar="NAME",
+                       help="which of the run's tallies: plane_nee, plane_strip (as --estimator made them) or radial "
+                            "(normal incidence); default plane_nee, else plane_strip, else radial")
 
 
 def profile_from_run(res, x_range=None, order="all", tally=None):
     """(x, rd, rd_stderr, tally name) of a Result, at the bin centres or at the points of ``x_range``."""
     choices = ("plane_nee", "plane_strip", "plane_sector", "radial")
+    have = [t for t in choices if f"{t}/all" in res.arrays]
     if tally is None:
-        tally = next((t for t in choices if f"{t}/all" in res.arrays and (t != "radial" or res.theta_i == 0.0)), None)
+        tally = next((t for t in have if t != "radial" or res.theta_i == 0.0), None)
         if tally is None:
-            raise ValueError("--run has no plane-of-incidence tally (plane_nee, plane_strip, plane_sector, or radial "
-                             "at theta_i = 0)")
+            raise ValueError("--run has no plane-of-incidence tally (plane_nee, plane_strip, or radial at "
+                             "theta_i = 0)")
+    elif tally not in have:
+        raise ValueError(f"--tally {tally}: the run has no such tally; it has {', '.join(have) or 'none'}")
+    if tally == "radial" and res.theta_i != 0.0:
+        raise ValueError(f"--tally radial gives Rd(x, 0) only at theta_i = 0; this run has theta_i = {res.theta_i:g}")
     xc, rd, se = res.plane_profile(order=order, tally=tally)
     if x_range is None:
         return xc, rd, se, tally
@@ -221,15 +278,52 @@ def profile_from_run(res, x_range=None, order="all", tally=None):
     return xs, rd[i], se[i], tally
 
 
+def bins_comment(res, tally: str, binned: bool = True) -> str:
+    """The comment line that opens a ``profile mc`` CSV: its values are bin averages, over which
+    bins, of which medium and angle (``key=value`` words, read back by ``compare --csv``).
+    ``binned`` False: the points of ``--x`` take the value of the bin they fall in."""
+    m = res.medium
+    if tally == "radial":
+        e = res.arrays["radial/r_edges"]
+        where = f"bins=radial r_edges={e[0]!r}:{e[-1]!r}:{e.size}"
+    else:
+        e = res.arrays[f"{tally}/x_edges"]
+        t = getattr(res.tallies, tally)
+        across = (f"strip_width={t.width!r}" if hasattr(t, "width") else f"half_angle_deg={t.half_angle_deg!r}")
+        where = f"bins={tally} x_edges={e[0]!r}:{e[-1]!r}:{e.size} {across}"
+    at = "points=centres" if binned else "points=resampled"
+    return (f"# profile mc: bin averages, not point values; {where} {at}; sigma_s={m.sigma_s!r} "
+            f"sigma_a={m.sigma_a!r} g={m.g!r} eta={m.eta!r} theta_i={res.theta_i!r}")
+
+
+def load_run(path, option: str = "--run"):
+    """The :class:`montecarlo.Result` stored at ``path`` (``RUN.npz``, or its ``RUN.json``
+    manifest); ``ValueError`` naming ``option`` as typed for a missing or foreign file."""
+    from pathlib import Path
+
+    from .result import Result
+
+    p = Path(path)
+    if p.suffix.lower() not in (".npz", ".json"):
+        raise ValueError(f"{option} {path}: a run is the .npz file that `bssrdf-ref trace --output` writes; "
+                         f"got a {p.suffix or 'suffix-less'} file")
+    if not p.exists():
+        raise ValueError(f"{option} {path}: not found")
+    try:
+        return Result.load(p)
+    except ValueError as exc:
+        raise ValueError(f"{option} {path}: {exc}") from None
+
+
 def run_profile_mc(args, out=None) -> int:
     """Run ``bssrdf-ref profile mc``: CSV header ``x,y,rd,rd_stderr`` or JSON
     ``{model: "mc", medium, theta_i, x, y, rd, rd_stderr, ...}``."""
-    from .result import Result
-
     run = getattr(args, "run", None)
     if not run:
         raise ValueError("profile mc needs --run RUN.npz (a run stored by `bssrdf-ref trace`)")
-    res = Result.load(run)
+    if getattr(args, "output", None) is not None:
+        check_writable(args.output)
+    res = load_run(run)
     x_arg = getattr(args, "x", None)
     x_range = None if x_arg is None else parse_range(x_arg, "--x")
     order = getattr(args, "order", None) or "all"
@@ -242,6 +336,7 @@ def run_profile_mc(args, out=None) -> int:
     y = np.zeros_like(x)
     if fmt == "csv":
         buf = io.StringIO()
+        buf.write(bins_comment(res, tally, binned=x_range is None) + "\n")
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(["x", "y", "rd", "rd_stderr"])
         for row in zip(x, y, rd, se):

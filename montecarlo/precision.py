@@ -50,7 +50,7 @@ from scipy import stats
 
 __all__ = ["Target", "batch_means", "heavy_tail", "grubbs_critical", "HEAVY_TAIL_ALPHA", "bin_distances",
            "target_status", "TargetStatus", "next_round",
-           "target_tallies"]
+           "target_tallies", "NoBinsCounted", "floor_bound", "floor_out_of_reach"]
 
 #: false-flag rate per bin of the heavy-tail test for normal batch sums
 HEAVY_TAIL_ALPHA = 1e-4
@@ -252,3 +252,57 @@ def next_round(photons_done: int, sizing_error: float, target: Target) -> int:
         grow = 4.0
     n = int(math.ceil(photons_done * (grow - 1.0)))
     return max(0, min(n, target.max_photons - photons_done))
+
+
+class NoBinsCounted(ValueError):
+    """A target whose floor no bin reaches: it could never be met (``floor`` is the floor asked
+    for, ``largest`` the largest value a bin has or can have)."""
+
+    def __init__(self, message: str, floor: float, largest: float):
+        super().__init__(message)
+        self.floor, self.largest = floor, largest
+
+
+def floor_bound(target: Target, tallies) -> float:
+    """The largest value any counted bin can hold: Rd integrates to at most 1 (the incident
+    power) over the surface, so a bin's average is at most 1 / its area."""
+    largest = 0.0
+    for name in target_tallies(tallies.active()):
+        t = getattr(tallies, name)
+        d = bin_distances(tallies, name)
+        # PlaneNEE scores a density already (its area() is 1); its bins are x bin x strip like PlaneStrip's
+        area = np.broadcast_to(t.x.width * t.width if name == "plane_nee" else t.area(), d.shape)
+        use = (d >= target.r_min) & (d <= target.r_max) & (area > 0)
+        if use.any():
+            largest = max(largest, float(1.0 / area[use].min()))
+    return largest
+
+
+#: a bin counts as measured when its relative standard error is below this
+_MEASURED = 0.2
+#: standard errors above the value that a bin below the floor would still need to reach it
+_MARGIN = 5.0
+
+
+def floor_out_of_reach(target: Target, tallies, values: dict) -> str | None:
+    """Why no bin will ever be counted, or None. When no bin of the range reaches the floor, the
+    brightest bin is measured (relative standard error < 20%) and every bin lies more than five
+    standard errors below the floor, more photons cannot bring one up to it."""
+    top, top_rel, upper = 0.0, math.inf, 0.0
+    for name, (v, e, _) in values.items():
+        d = bin_distances(tallies, name)
+        use = (d >= target.r_min) & (d <= target.r_max)
+        if not use.any():
+            continue
+        vv, ee = v[use], e[use]
+        if np.any(vv >= target.floor):
+            return None
+        i = int(np.argmax(vv))
+        if vv[i] > top:
+            top = float(vv[i])
+            top_rel = float(ee[i] / vv[i]) if vv[i] > 0 and math.isfinite(ee[i]) else math.inf
+        upper = max(upper, float(np.nanmax(vv + _MARGIN * np.nan_to_num(ee, nan=math.inf))))
+    if top <= 0 or not top_rel < _MEASURED or not upper < target.floor:
+        return None
+    return (f"no bin reaches the floor {target.floor:g}: the largest bin value is {top:.3g} ± {top * top_rel:.2g}, "
+            "so the target counts no bin and could never be met")

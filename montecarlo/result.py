@@ -27,7 +27,7 @@ from bssrdf_ref.medium import Medium
 
 from .tallies import TallySpec
 
-__all__ = ["Result", "FORMAT"]
+__all__ = ["Result", "FORMAT", "run_paths"]
 
 FORMAT = "bssrdf-ref-mc/1"
 _MANIFEST_KEY = "__manifest__"
@@ -73,6 +73,11 @@ def _atomic_write(path: Path, write) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def run_paths(path) -> tuple[Path, Path]:
+    """(the .npz, the .json manifest) that :meth:`Result.save` writes for ``path``."""
+    return _paths(path)
 
 
 def _paths(path) -> tuple[Path, Path]:

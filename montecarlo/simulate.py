@@ -48,7 +48,8 @@ from . import kernel, tallies as _tallies
 from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, D_N_CUT, D_PHOTONS, D_ROULETTE, \
     D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, launch_parameters
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
-from .precision import SPATIAL, Target, batch_means, heavy_tail, next_round, target_status, target_tallies
+from .precision import (SPATIAL, NoBinsCounted, Target, batch_means, floor_out_of_reach, heavy_tail, next_round,
+                        target_status, target_tallies)
 from .result import ENERGY_NAMES, Result
 from .rng import batch_states
 from .tallies import TallySpec
@@ -427,7 +428,11 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
                 rounds.append(int(d[:, D_PHOTONS].sum()))
                 done_before += rounds[-1]
                 if target is not None:
-                    status = target_status(target, tallies, _target_values(names, sums, diag[:, D_PHOTONS], areas))
+                    values = _target_values(names, sums, diag[:, D_PHOTONS], areas)
+                    status = target_status(target, tallies, values)
+                    why = floor_out_of_reach(target, tallies, values) if status.counted == 0 else None
+                    if why:
+                        raise NoBinsCounted(why, target.floor, max(float(np.max(v[0])) for v in values.values()))
                     if bar is not None:
                         bar.set_postfix_str(f"worst {status.reached:.2%} ({status.flagged} flagged) -> target "
                                             f"{target.error:.2%}", refresh=True)

@@ -38,11 +38,14 @@ from scipy.interpolate import Akima1DInterpolator, PchipInterpolator
 from .compare import Comparison, compare, model_curve
 from .store import Reference
 
-__all__ = ["Curve", "read_curve_csv", "TabulatedCurve", "curve_bin_averages", "compare_curve", "required_range",
-           "COMMENT_KEYS", "HEADERS"]
+__all__ = ["Curve", "read_curve_csv", "TabulatedCurve", "curve_bin_averages", "bin_values", "compare_curve",
+           "required_range", "COMMENT_KEYS", "BIN_KEYS", "HEADERS"]
 
 HEADERS = (("x", "y", "rd"), ("x", "y", "rd", "rd_stderr"))
 COMMENT_KEYS = ("sigma_s", "sigma_a", "g", "eta", "theta_i")
+#: what a binned dump's comment states (``bssrdf-ref profile mc`` writes them): the tally, its edges,
+#: the bins' extent across the plane, and whether the points are the bin centres
+BIN_KEYS = ("bins", "x_edges", "r_edges", "strip_width", "half_angle_deg", "points")
 MIN_POINTS = 2
 
 
@@ -58,6 +61,12 @@ class Curve:
     rd_stderr: tuple | None
     stated: dict
     source: str
+    bins: dict = None  # the binning a comment states (BIN_KEYS), or None: point values
+
+    @property
+    def binned(self) -> bool:
+        """The file states that its values are bin averages (a ``profile mc`` dump)."""
+        return bool(self.bins)
 
     @property
     def points(self) -> int:
@@ -74,13 +83,17 @@ def _float(text: str, where: str, column: str) -> float:
     return v
 
 
-def _comment_pairs(line: str, where: str) -> dict:
-    out = {}
+def _comment_pairs(line: str, where: str) -> tuple[dict, dict]:
+    """(medium and angle stated, binning stated) of a comment line's ``key=value`` words."""
+    out, bins = {}, {}
     for word in line.lstrip("#").replace(",", " ").replace(";", " ").split():
         key, sep, value = word.partition("=")
-        if sep and key.strip().lower() in COMMENT_KEYS:
-            out[key.strip().lower()] = _float(value, where, key.strip().lower())
-    return out
+        key = key.strip().lower()
+        if sep and key in COMMENT_KEYS:
+            out[key] = _float(value, where, key)
+        elif sep and key in BIN_KEYS:
+            bins[key] = value.strip()
+    return out, bins
 
 
 def _read_rows(path: Path):
@@ -89,13 +102,15 @@ def _read_rows(path: Path):
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"--csv {path}: cannot be read ({type(exc).__name__}: {exc})") from None
-    stated, header, rows = {}, None, []
+    stated, bins, header, rows = {}, {}, None, []
     for lineno, row in enumerate(csv.reader(text.splitlines()), 1):
         where = f"{path}, line {lineno}"
         if not row or not "".join(row).strip():
             continue
         if row[0].lstrip().startswith("#"):
-            stated.update(_comment_pairs(",".join(row), where))
+            pairs, b = _comment_pairs(",".join(row), where)
+            stated.update(pairs)
+            bins.update(b)
             continue
         cells = [c.strip() for c in row]
         if header is None:
@@ -108,14 +123,14 @@ def _read_rows(path: Path):
         rows.append((lineno, [_float(c, where, col) for c, col in zip(cells, header)]))
     if header is None:
         raise ValueError(f"{path}: no header line (x,y,rd or x,y,rd,rd_stderr)")
-    return header, rows, stated
+    return header, rows, stated, bins
 
 
 def read_curve_csv(path) -> Curve:
     """Read a profile CSV (see the module docstring); ``ValueError`` naming the file, the line
     and what is wrong for a bad one."""
     path = Path(path)
-    header, rows, stated = _read_rows(path)
+    header, rows, stated, bins = _read_rows(path)
     lines: dict[float, list] = {}
     for lineno, v in rows:
         lines.setdefault(abs(v[1]), []).append((lineno, v))
@@ -138,6 +153,9 @@ def read_curve_csv(path) -> Curve:
             what = "duplicate" if a[i + 1, 0] == a[i, 0] else "unsorted"
             raise ValueError(f"{path}, line {ln[i + 1][0]}: x must be strictly increasing along each line; "
                              f"{what} x = {a[i + 1, 0]:g} after {a[i, 0]:g} (y = {ay:g})")
+        if np.any(a[:, 2] < 0):
+            i = int(np.nonzero(a[:, 2] < 0)[0][0])
+            raise ValueError(f"{path}, line {ln[i][0]}: rd must be >= 0 (an exitance); got {a[i, 2]:g}")
         if header[-1] == "rd_stderr" and np.any(a[:, 3] < 0):
             i = int(np.nonzero(a[:, 3] < 0)[0][0])
             raise ValueError(f"{path}, line {ln[i][0]}: rd_stderr must be >= 0; got {a[i, 3]:g}")
@@ -145,7 +163,8 @@ def read_curve_csv(path) -> Curve:
         rds.append(a[:, 2])
         ses.append(a[:, 3] if header[-1] == "rd_stderr" else None)
     return Curve(ys=np.array(sorted(lines)), x=tuple(xs), rd=tuple(rds),
-                 rd_stderr=tuple(ses) if header[-1] == "rd_stderr" else None, stated=stated, source=str(path))
+                 rd_stderr=tuple(ses) if header[-1] == "rd_stderr" else None, stated=stated, source=str(path),
+                 bins=bins or None)
 
 
 def _line(x: np.ndarray, v: np.ndarray):
@@ -234,6 +253,65 @@ def _check_stated(curve: Curve, reference: Reference) -> None:
                              f"{key}={want[key]:g}")
 
 
+def _grid_text(edges) -> str:
+    return f"{edges[0]:g}:{edges[-1]:g}:{len(edges)}"
+
+
+def _at_centres(curve: Curve, reference: Reference) -> bool:
+    """One line at y = 0 whose points are the reference's bin centres."""
+    c = reference.x
+    tol = 1e-9 * float(np.max(np.diff(reference.x_edges)))
+    return len(curve.ys) == 1 and curve.x[0].size == c.size and bool(np.all(np.abs(curve.x[0] - c) <= tol))
+
+
+def _binning_mismatch(curve: Curve, reference: Reference) -> str | None:
+    """Why a binned dump's bins are not the reference's, or None when they are."""
+    b = curve.bins
+    tally = b.get("bins", "?")
+    if tally not in ("plane_nee", "plane_strip"):
+        return (f"its bins are the {tally} tally's, not plane-of-incidence rectangles (x bin x strip) like the "
+                "scene's")
+    edges = b.get("x_edges", "")
+    try:
+        lo, hi, n = edges.split(":")
+        mine = np.linspace(float(lo), float(hi), int(n))
+    except ValueError:
+        return f"its comment states x_edges={edges!r}, not START:STOP:N"
+    e = reference.x_edges
+    width = float(np.max(np.diff(e)))
+    if mine.size != e.size or np.max(np.abs(mine - e)) > 1e-9 * width:
+        return f"its x edges are {_grid_text(mine)}, the scene's {_grid_text(e)}"
+    try:
+        strip = float(b.get("strip_width", "nan"))
+    except ValueError:
+        strip = float("nan")
+    if not math.isclose(strip, reference.strip_width, rel_tol=1e-9):
+        return f"its strip width is {b.get('strip_width', 'not stated')}, the scene's {reference.strip_width:g}"
+    if b.get("points", "centres") != "centres" or not _at_centres(curve, reference):
+        return ("its points are not the bin centres, one per bin (it was dumped with --x; dump it without --x, or "
+                "give point values)")
+    return None
+
+
+def bin_values(curve: Curve, reference: Reference) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """The curve's own values on the reference's bins when it is a dump of those very bins (a
+    ``profile mc`` dump of a run on the scene's grid: its comment says so, or, without a comment,
+    ``rd_stderr`` at the bin centres): (values, standard errors). None for point values.
+    ``ValueError`` for a binned dump of other bins: averaging bin averages over the bins a second
+    time biases them (by 10 standard errors next to the entry point, 200,000 photons), and there
+    is nothing else to hold them against."""
+    if not curve.binned:
+        if curve.rd_stderr is not None and _at_centres(curve, reference):
+            return curve.rd[0], curve.rd_stderr[0]
+        return None
+    why = _binning_mismatch(curve, reference)
+    if why:
+        raise ValueError(f"{curve.source}: a binned dump (bin averages, as 'profile mc' writes them) is compared "
+                         f"only bin to bin with the scene's own bins, and {why}; trace the medium on the scene's "
+                         f"grid (trace --grid {_grid_text(reference.x_edges)} --strip-width {reference.strip_width:g})")
+    return curve.rd[0], None if curve.rd_stderr is None else curve.rd_stderr[0]
+
+
 def curve_bin_averages(curve: Curve, reference: Reference) -> tuple[np.ndarray, np.ndarray | None]:
     """Bin averages of the curve (and of its standard errors, where given) on the reference's bins,
     by :func:`profiles.model_curve`'s quadrature of the interpolated curve."""
@@ -258,8 +336,12 @@ def compare_curve(curve: Curve, reference: Reference, x_range=(0.5, 16.0),
     if need is None:
         raise ValueError(f"scene {reference.scene.name}: no reference bin is precise enough to compare "
                          f"(relative standard error < {max_rel_stderr:g} within the compared range)")
-    _check_coverage(curve, reference, *need)
-    avg, se = curve_bin_averages(curve, reference)
+    own = bin_values(curve, reference)
+    if own is None:
+        _check_coverage(curve, reference, *need)
+        avg, se = curve_bin_averages(curve, reference)
+    else:
+        avg, se = own
     keep = None
     if se is not None:
         with np.errstate(divide="ignore", invalid="ignore"):

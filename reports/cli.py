@@ -92,8 +92,36 @@ def _add_models_option(p) -> None:
                         f"(default the paper's six: {','.join(PAPER_MODELS)})")
 
 
+def _add_plot_option(p) -> None:
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="draw the comparison in the style of the paper's panels: the reference with its ±2σ band "
+                        "(heavy-tailed bins hollow), the curve, and the per-bin relative error below")
+
+
+def _check_plot(args) -> None:
+    if args.plot is None:
+        return
+    from bssrdf_ref.cli import check_writable
+
+    if not str(args.plot).lower().endswith(".png"):
+        raise ValueError(f"--plot must name a .png file; got {args.plot!r}")
+    check_writable(args.plot, "--plot")
+
+
+def _write_plot(args, outcome) -> None:
+    if args.plot is None:
+        return
+    from .compare_plot import plot_comparison
+
+    print(f"  plot              {plot_comparison(outcome, args.plot)}")
+
+
 def add_commands(subparsers) -> None:
-    """Add ``report`` and ``advise`` to the ``bssrdf-ref`` subparsers."""
+    """Add ``report`` and ``advise`` to the ``bssrdf-ref`` subparsers, and ``--plot`` to ``compare``."""
+    if "compare" in subparsers.choices:
+        from profiles.cli import add_compare_output
+
+        add_compare_output(subparsers, "plot", _add_plot_option, _check_plot, _write_plot)
     sp = subparsers.add_parser("report", help="the figures and tables of 'make reports' into reports/out/",
                                epilog=_EXAMPLES["report"])
     sp.add_argument("--only", action="append", metavar="NAME",

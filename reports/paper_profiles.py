@@ -30,7 +30,7 @@ from .isolated import run_isolated  # noqa: E402
 from .common import REFERENCE_STYLE, Figure, fmt_pct, model_style, save_figure, short_label  # noqa: E402
 
 __all__ = ["SIGMA_A", "CASES", "panel_scene", "figure_name", "build", "panel_data", "claim_findings", "claim_text",
-           "DIFFUSION_MODELS", "register", "claim_overall"]
+           "DIFFUSION_MODELS", "register", "claim_overall", "draw_panel", "panel_floor"]
 
 SIGMA_A = (("0p01", 0.01), ("0p1", 0.1), ("1", 1.0))
 #: (θi, η tag, η) of each figure; the first is the slide's figure
@@ -49,7 +49,7 @@ def figure_name(theta: int, eta_tag: str) -> str:
     return f"paper-profiles-t{theta}-eta{eta_tag}"
 
 
-def _floor(rd, err) -> float:
+def panel_floor(rd, err) -> float:
     """The panel's floor: the decade below the smallest well-measured reference value
     (relative standard error < 20%), no lower than 1e-12."""
     good = (rd > 0) & (err < 0.2 * rd)
@@ -75,7 +75,7 @@ def panel_data(ev, scene_name: str) -> dict | None:
     x, rd, err = ref.profile()
     sc = ref.scene
     d = {"scene": scene_name, "x_ref": x, "rd_ref": rd, "stderr_ref": err, "x_model": X_MODEL,
-         "rd_model": {}, "status": {}, "rel_error": {}, "rms": {}, "max": {}, "total": {}, "floor": _floor(rd, err),
+         "rd_model": {}, "status": {}, "rel_error": {}, "rms": {}, "max": {}, "total": {}, "floor": panel_floor(rd, err),
          "reference_total": ref.total, "reference_total_stderr": ref.total_stderr,
          "sigma_a": sc.medium.sigma_a, "theta_i": sc.theta_i, "eta": sc.medium.eta,
          "albedo_reduced": sc.medium.albedo_reduced, "mfp": sc.medium.mean_free_path, "models": ev.models}
@@ -99,7 +99,18 @@ def panel_data(ev, scene_name: str) -> dict | None:
     return d
 
 
-def _draw_panel(ax, axe, d, sa):
+def _x_axis(ax, x_lim) -> None:
+    """x limits; the slide's ticks every 4 on its [-16, 16], matplotlib's own elsewhere."""
+    ax.set_xlim(*x_lim)
+    if tuple(x_lim) == (-16.0, 16.0):
+        ax.set_xticks(np.arange(-16, 17, 4))
+
+
+def draw_panel(ax, axe, d, sa=None):
+    """One panel in the slide's style: the reference's bin averages with their ±2σ band
+    (heavy-tailed bins hollow), each curve of ``d["models"]`` on a log axis above, the per-bin
+    relative errors below. ``d`` is :func:`panel_data`'s dict; optional keys ``labels`` (a
+    curve's legend label by name), ``title``, ``x_lim``, ``x_label``, ``y_max``."""
     x, rd, err = d["x_ref"], d["rd_ref"], d["stderr_ref"]
     floor = d["floor"]
     pos = rd > 0
@@ -112,17 +123,18 @@ def _draw_panel(ax, axe, d, sa):
     if flag.any():
         ax.plot(x[flag], rd[flag], "o", mfc="none", mec=REFERENCE_STYLE["color"], ms=3.2, mew=0.7,
                 label="path traced, heavy-tailed (not compared)", zorder=5)
+    labels, x_lim = d.get("labels", {}), d.get("x_lim", (-16.0, 16.0))
     for name in d["models"]:
         st = model_style(name, d["models"])
         y = np.where(d["rd_model"][name] > 0, d["rd_model"][name], np.nan)
-        ax.plot(d["x_model"], y, color=st["color"], ls=st["ls"], lw=1.3, label=get_model(name).label, zorder=3)
+        ax.plot(d["x_model"], y, color=st["color"], ls=st["ls"], lw=1.3, label=labels.get(name) or get_model(name).label,
+                zorder=3)
     ax.set_yscale("log")
-    ax.set_ylim(floor, 10.0)
-    ax.set_xlim(-16, 16)
-    ax.set_xticks(np.arange(-16, 17, 4))
+    ax.set_ylim(floor, d.get("y_max", 10.0))
+    _x_axis(ax, x_lim)
     ax.grid(True, which="major", alpha=0.3)
-    ax.set_title(f"σa = {sa:g}  (α' = {d['albedo_reduced']:.3f}), θi = {d['theta_i']:g}°, η = {d['eta']:g}",
-                 fontsize=10)
+    ax.set_title(d.get("title") or f"σa = {sa:g}  (α' = {d['albedo_reduced']:.3f}), θi = {d['theta_i']:g}°, "
+                 f"η = {d['eta']:g}", fontsize=10)
     ax.tick_params(labelbottom=False)
     # relative error
     rel_se = np.where(rd > 0, err / np.where(rd > 0, rd, 1.0), np.nan)
@@ -133,15 +145,15 @@ def _draw_panel(ax, axe, d, sa):
     for name in d["models"]:
         st = model_style(name, d["models"])
         r = np.clip(d["rel_error"][name], ERR_LIM[0], ERR_LIM[1])
+        short = labels.get(name) or short_label(name)
         axe.plot(x, r, color=st["color"], ls=st["ls"], lw=1.1, marker=st["marker"], ms=2.2,
-                 label=f"{short_label(name)} {fmt_pct(d['rms'][name], 0) if d['status'][name] == 'ok' else d['status'][name]}")
+                 label=f"{short} {fmt_pct(d['rms'][name], 0) if d['status'][name] == 'ok' else d['status'][name]}")
     axe.set_title("RMS relative error per model", fontsize=7, loc="left", pad=24)
     axe.set_ylim(ERR_LIM[0] - 0.05, ERR_LIM[1] + 0.05)
-    axe.set_xlim(-16, 16)
-    axe.set_xticks(np.arange(-16, 17, 4))
+    _x_axis(axe, x_lim)
     axe.yaxis.set_major_formatter(matplotlib.ticker.PercentFormatter(1.0, decimals=0))
     axe.grid(True, alpha=0.3)
-    axe.set_xlabel("x (1/σs; x > 0 is the forward side)")
+    axe.set_xlabel(d.get("x_label", "x (1/σs; x > 0 is the forward side)"))
     axe.legend(fontsize=7, ncol=3, loc="lower center", bbox_to_anchor=(0.5, 0.98), title=None,
                handlelength=1.4, columnspacing=0.7, handletextpad=0.3, frameon=False, borderaxespad=0.1)
 
@@ -165,7 +177,7 @@ def build(ev, out_dir) -> list[Figure]:
                     a.set_xticks([]), a.set_yticks([])
                 continue
             data[sname] = d
-            _draw_panel(ax, axe, d, sa)
+            draw_panel(ax, axe, d, sa)
         axes[0, 0].set_ylabel("Rd(x, 0)  (per unit area per unit incident power)")
         axes[1, 0].set_ylabel("(model − ref) / ref\nclipped to [−100%, 150%]")
         handles, labels = next(((a.get_legend_handles_labels()) for a in axes[0] if a.has_data()), ([], []))
