@@ -18,14 +18,24 @@ References: dask.distributed documentation, "Futures" (``Client.submit``, ``wait
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
+import signal
+import socket
+import struct
+import threading
+from urllib.parse import urlsplit
 
 import numpy as np
 
-__all__ = ["DaskRound", "connect", "scheduler", "CONNECT_TIMEOUT_S"]
+__all__ = ["DaskRound", "connect", "scheduler", "probe_scheduler", "CONNECT_TIMEOUT_S", "WORKER_WAIT_S"]
 
 #: seconds to reach a scheduler before giving up
 CONNECT_TIMEOUT_S = 5.0
+#: seconds to wait for a first worker to join a scheduler that has none
+WORKER_WAIT_S = 10.0
+#: a dask comm opens with the 8-byte length of its first message; a scheduler's handshake is far below this
+_MAX_HANDSHAKE_BYTES = 1 << 20
 
 
 def _require():
@@ -36,7 +46,87 @@ def _require():
                          "(dask and distributed)") from None
 
 
-def connect(address: str):
+def _host_port(address: str) -> tuple[str, int] | None:
+    """(host, port) of a ``tcp://host:port`` or ``host:port`` address; None for other schemes."""
+    text = address if "://" in address else f"tcp://{address}"
+    parts = urlsplit(text)
+    if parts.scheme != "tcp":
+        return None
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if not parts.hostname or port is None:
+        raise ValueError(f"--scheduler {address}: must be 'local' or tcp://HOST:PORT (e.g. tcp://host:8786)")
+    return parts.hostname, port
+
+
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """Check that a dask comm answers at ``address`` before a ``distributed.Client`` is pointed
+    at it: a dask server speaks first (its handshake, 8 bytes of length then a small message),
+    while an HTTP server (the dashboard's port, any web server) waits for a request, and a reply
+    in another protocol reads as an absurd length (the client would try to allocate exabytes).
+    ``ValueError`` in one line naming what answered; tls:// and other schemes are not probed."""
+    hp = _host_port(address)
+    if hp is None:
+        return
+    try:
+        sock = socket.create_connection(hp, timeout=timeout)
+    except OSError as exc:  # refused, unreachable, or socket.timeout
+        why = "no answer" if isinstance(exc, socket.timeout) else (exc.strerror or type(exc).__name__)
+        raise ValueError(f"--scheduler {address}: cannot reach a dask scheduler there within {timeout:g} s "
+                         f"({why})") from None
+    head = b""
+    with sock:
+        try:
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except socket.timeout:
+            raise ValueError(f"--scheduler {address}: something listens there but is not a dask scheduler (it sent "
+                             f"nothing in {timeout:g} s, as an HTTP server such as the dashboard on port 8787 does); "
+                             "a scheduler's own port is 8786 by default") from None
+        except OSError as exc:
+            raise ValueError(f"--scheduler {address}: the connection failed ({exc.strerror or exc})") from None
+    if len(head) < 8:
+        raise ValueError(f"--scheduler {address}: the server there closed the connection without a dask handshake; "
+                         "not a dask scheduler")
+    (n,) = struct.unpack("<Q", head)
+    if not 0 < n <= _MAX_HANDSHAKE_BYTES:
+        shown = head.decode("ascii", "replace").strip()
+        raise ValueError(f"--scheduler {address}: the server there speaks another protocol (it began with "
+                         f"{shown!r}), not a dask scheduler")
+
+
+def _wait_for_workers(client, address: str, wait: float) -> None:
+    """Return once the cluster has a worker; ``ValueError`` saying what it waited for after ``wait`` s."""
+    if client.scheduler_info().get("workers"):
+        return
+    try:
+        client.wait_for_workers(1, timeout=wait)
+    except (TimeoutError, OSError) as exc:  # distributed raises TimeoutError
+        raise ValueError(f"--scheduler {address}: the scheduler has no workers (waited {wait:g} s for one to join; "
+                         f"start them with 'dask worker {address}')") from exc
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while worker processes start: they inherit it, so that Ctrl-C on the terminal
+    (sent to the whole process group) reaches only this process, which stops the run and keeps
+    the finished batches, instead of killing the workers mid-task with a traceback each."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def connect(address: str, worker_wait: float = WORKER_WAIT_S):
     """A ``distributed.Client``: ``"local"`` starts a LocalCluster with one single-threaded worker
     process per core; ``tcp://host:port`` (or ``host:port``) connects to a running scheduler.
     ``ValueError`` in one line when it cannot be reached within :data:`CONNECT_TIMEOUT_S`."""
@@ -47,15 +137,23 @@ def connect(address: str):
     if not address:
         raise ValueError("--scheduler must be 'local' or a scheduler address such as tcp://host:8786")
     if address == "local":
-        cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        with _sigint_ignored():
+            cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
         return Client(cluster)
+    probe_scheduler(address)
     try:
-        return Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
+        client = Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
     except (OSError, TimeoutError, ValueError) as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ValueError(f"--scheduler {address}: cannot reach a dask scheduler there within "
                          f"{CONNECT_TIMEOUT_S:g} s ({first})") from None
+    try:
+        _wait_for_workers(client, address, worker_wait)
+    except BaseException:
+        client.close()
+        raise
+    return client
 
 
 @contextlib.contextmanager
@@ -92,10 +190,20 @@ class DaskRound:
     def __init__(self, client):
         _require()
         self.client = client
+        self._where = self._ask()
 
-    def describe(self) -> dict:
+    def _ask(self) -> dict:
         info = self.client.scheduler_info()
         return {"scheduler": self.client.scheduler.address, "workers": len(info.get("workers", {}))}
+
+    def describe(self) -> dict:
+        """Where the run ran: the scheduler and the most workers seen (asked at the start and
+        after the run; after Ctrl-C the workers may be gone, which says nothing of the run)."""
+        try:
+            now = self._ask()
+        except Exception:  # a cluster shutting down
+            now = {"workers": 0}
+        return {**self._where, "workers": max(self._where["workers"], now["workers"])}
 
     def run(self, p, tg, wp, states, n_photons, shapes, should_stop, on_progress):
         from distributed import wait
