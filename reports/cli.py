@@ -8,6 +8,7 @@ the paper's six, :data:`reports.common.PAPER_MODELS`).
 
 from __future__ import annotations
 
+import math
 import sys
 
 import profiles
@@ -65,6 +66,10 @@ def run_advise(args) -> int:
     """``bssrdf-ref advise``: the cheapest model within ``--tolerance`` for a scene or a medium."""
     if not 0 < args.tolerance < 1:
         raise ValueError(f"--tolerance must be a fraction in (0, 1), e.g. 0.05 for 5%; got {args.tolerance:g}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0; got {args.seed}")
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise ValueError(f"--time-limit must be a finite number of seconds > 0; got {args.time_limit:g}")
     models = _models(args)
     refs = ReferenceSet(profiles.DATA_DIR if args.data is None else args.data, progress=False)
     # reads the report's cached model totals, never writes them

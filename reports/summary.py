@@ -30,7 +30,7 @@ import profiles
 from .common import PAPER_MODELS, fmt_pct, short_label
 
 __all__ = ["COST_ORDER", "cost_order", "TOLERANCES", "Advice", "advise", "advise_medium", "nearest_scene",
-           "summary_rows", "write_tables", "NEAR"]
+           "summary_rows", "write_tables", "NEAR", "terms_text"]
 
 #: cheapest first: median time of a 1001-point profile on this 2-core machine (one thread) over the
 #: catalogue: Burley ~0.04 ms, standard dipole ~0.06 ms, better dipole ~0.08 ms, directional dipole
@@ -38,8 +38,12 @@ __all__ = ["COST_ORDER", "cost_order", "TOLERANCES", "Advice", "advise", "advise
 COST_ORDER = ("burley", "standard-dipole", "better-dipole", "directional-dipole", "quantized-diffusion",
               "photon-beam-diffusion")
 TOLERANCES = (0.05, 0.10)
-#: a medium is "near" a catalogue scene when all of these hold (and the log term for α' near 1)
-NEAR = {"albedo_reduced": 0.05, "log_absorption": 0.3, "theta_i": 10.0, "eta": 0.1}
+#: a medium is "near" a catalogue scene when every term is within these: α', the log term that
+#: separates albedos near 1 (log10(1 - α' + 0.01)), θi in degrees, η, and g, which changes the near
+#: field and single scattering (and the models' errors there) even at the same α'
+NEAR = {"albedo_reduced": 0.05, "log_absorption": 0.3, "theta_i": 10.0, "eta": 0.1, "g": 0.1}
+#: how each term is printed
+_TERM_LABEL = {"albedo_reduced": "α'", "log_absorption": "log10(1-α'+0.01)", "theta_i": "θi", "eta": "η", "g": "g"}
 
 assert sorted(COST_ORDER) == sorted(PAPER_MODELS)
 
@@ -111,7 +115,25 @@ def advise(ev, scene_name: str, tolerance: float = 0.05) -> Advice:
 def _distance_terms(p: dict, q: dict) -> dict:
     la = abs(math.log10(1.0 - p["albedo_reduced"] + 0.01) - math.log10(1.0 - q["albedo_reduced"] + 0.01))
     return {"albedo_reduced": abs(p["albedo_reduced"] - q["albedo_reduced"]), "log_absorption": la,
-            "theta_i": abs(p["theta_i"] - q["theta_i"]), "eta": abs(p["eta"] - q["eta"])}
+            "theta_i": abs(p["theta_i"] - q["theta_i"]), "eta": abs(p["eta"] - q["eta"]), "g": abs(p["g"] - q["g"])}
+
+
+def _params(medium, theta_i) -> dict:
+    return {"albedo_reduced": medium.albedo_reduced, "theta_i": float(theta_i), "eta": medium.eta, "g": medium.g}
+
+
+def terms_text(t: dict) -> str:
+    """Each term's distance against its limit, ``|Δg| = 0.8 > 0.1``, in :data:`NEAR`'s order."""
+    def one(k):
+        unit = "°" if k == "theta_i" else ""
+        rel = "<=" if t[k] <= NEAR[k] + 1e-12 else ">"
+        return f"|Δ{_TERM_LABEL[k]}| = {t[k]:.3g}{unit} {rel} {NEAR[k]:g}{unit}"
+
+    return ", ".join(one(k) for k in NEAR)
+
+
+def _medium_text(p: dict) -> str:
+    return f"α' = {p['albedo_reduced']:.4g}, θi = {p['theta_i']:g}°, η = {p['eta']:g}, g = {p['g']:g}"
 
 
 def _usable(refs, name) -> bool:
@@ -121,14 +143,13 @@ def _usable(refs, name) -> bool:
 
 
 def nearest_scene(refs, medium, theta_i: float) -> tuple[str | None, dict | None, str | None]:
-    """The catalogue scene with a usable reference (one it can compare on) nearest to (α', θi, η)
-    of ``medium``; returns (name, distance terms, None), or (None, terms of the nearest, why)
-    when no such scene is near."""
-    want = {"albedo_reduced": medium.albedo_reduced, "theta_i": float(theta_i), "eta": medium.eta}
+    """The catalogue scene with a usable reference (one it can compare on) nearest to (α', θi, η,
+    g) of ``medium``, near in every term of :data:`NEAR`; returns (name, distance terms, None),
+    or (None, terms of the nearest, why) when no such scene is near."""
+    want = _params(medium, theta_i)
     ranked = []
     for name, sc in profiles.scenes().items():
-        t = _distance_terms(want, {"albedo_reduced": sc.medium.albedo_reduced, "theta_i": sc.theta_i,
-                                   "eta": sc.medium.eta})
+        t = _distance_terms(want, _params(sc.medium, sc.theta_i))
         score = math.sqrt(sum((t[k] / NEAR[k]) ** 2 for k in NEAR))
         ranked.append((score, name, t))
     ranked.sort()
@@ -141,9 +162,8 @@ def nearest_scene(refs, medium, theta_i: float) -> tuple[str | None, dict | None
     # nothing near with a reference: describe the nearest stored one
     for score, name, t in ranked:
         if _usable(refs, name):
-            far = ", ".join(f"|Δ{k}| = {t[k]:.3g} > {NEAR[k]:g}" for k in NEAR if t[k] > NEAR[k] + 1e-12)
-            return None, t, (f"no catalogue scene with a reference is near α' = {want['albedo_reduced']:.4g}, "
-                             f"θi = {want['theta_i']:g}°, η = {want['eta']:g}; the nearest, {name}, has {far}")
+            return None, t, (f"no catalogue scene with a reference is near {_medium_text(want)}; the nearest, "
+                             f"{name}, is near in some terms only: {terms_text(t)}")
     return None, None, "no catalogue scene has a reference (run 'make references')"
 
 
@@ -167,17 +187,16 @@ def advise_medium(ev, medium, theta_i: float = 0.0, tolerance: float = 0.05, tra
             raise KeyboardInterrupt
         ev.refs.add(profiles.Reference(sc, res))
         a = advise(ev, sc.name, tolerance)
-        a.via = (f"no catalogue scene is near α' = {medium.albedo_reduced:.4g}, θi = {theta_i:g}°, "
-                 f"η = {medium.eta:g}, g = {medium.g:g}: advice from a run traced for it now, "
-                 f"{res.photons:,d} photons in {res.stats['runtime_s']:.0f} s; {res.target_line().strip()}")
+        a.via = (f"advice from a run traced for it now (no catalogue scene is near {_medium_text(_params(medium, theta_i))}"
+                 f"{'' if t is None else ' in every term'}): {res.photons:,d} photons in "
+                 f"{res.stats['runtime_s']:.0f} s; {res.target_line().strip()}")
         return a
     sc = profiles.scene(name)
     a = advise(ev, name, tolerance)
     exact = all(v < 1e-9 for v in t.values())
-    a.via = (f"using catalogue scene {name} (α' = {sc.medium.albedo_reduced:.4g}, θi = {sc.theta_i:g}°, "
-             f"η = {sc.medium.eta:g}, g = {sc.medium.g:g}), "
+    a.via = (f"using catalogue scene {name} ({_medium_text(_params(sc.medium, sc.theta_i))}), "
              + ("which matches" if exact else "the nearest to")
-             + f" α' = {medium.albedo_reduced:.4g}, θi = {theta_i:g}°, η = {medium.eta:g}, g = {medium.g:g}")
+             + f" {_medium_text(_params(medium, theta_i))}: {terms_text(t)}")
     return a
 
 

@@ -87,7 +87,7 @@ def test_nearest_scene(tiny_refs):
     name, t, why = nearest_scene(tiny_refs, Medium(0.9, 0.1), 55.0)
     assert name == "map-ap0p9-t60-eta1" and why is None and t["theta_i"] == 5.0
     name, t, why = nearest_scene(tiny_refs, Medium(0.9, 0.1), 20.0)
-    assert name is None and "|Δtheta_i| = 20 > 10" in why
+    assert name is None and "|Δθi| = 20° > 10°" in why
 
 
 def test_advise_errors(tiny_report, subset):
