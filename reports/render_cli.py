@@ -40,7 +40,7 @@ RENDER_EXAMPLE = """examples:
   bssrdf-ref render mc --material skin1 --channel r --light disk:1 --theta-i 45 --samples 200000 --output mc.png
 
 MODEL is a registered model ('bssrdf-ref models'); 'mc' is the photon tracer's image (the pencil
-beam's 2D map convolved with the disk). --samples is N samples of transmitted light per frame for the
+beam's 2D map convolved with the disk; collimated disk light only, not the sky). --samples is N samples of transmitted light per frame for the
 estimator (default 256) and photons per frame for mc (default 200000). --extent defaults to 2R.
 """
 
@@ -101,6 +101,9 @@ def _plan(args) -> dict:
     if args.extent is not None and not args.extent > 0:
         raise ValueError(f"--extent W must be > 0 (the frame's half-width); got {args.extent:g}")
     light = parse_light(args.light, 0.0 if args.theta_i is None else args.theta_i, default_radius=args.extent)
+    if mc and light.kind != "disk":
+        raise ValueError(f"--light {args.light}: 'mc' renders the collimated disk light only (the tracer's beam has "
+                         "one direction); the sky is for a MODEL, by the estimator or --method quadrature")
     frame = Frame(args.extent if args.extent is not None else 2.0 * light.radius, _check_count("--pixels P", args.pixels, 1))
     method = args.method or ("estimator" if not mc else None)
     if mc and args.method is not None:
@@ -137,16 +140,22 @@ def _render_one(model, medium, plan, seed, label) -> dict:
 
 
 def _outputs(png: str) -> tuple[Path, Path, Path]:
+    """The PNG, .npy and .json paths, each checked to be writable before any work."""
+    from bssrdf_ref.cli import check_writable
+
     p = Path(png)
     if p.suffix.lower() != ".png":
         raise ValueError(f"--output must name a .png file; got {png!r}")
-    return p, p.with_suffix(".npy"), p.with_suffix(".json")
+    out = (p, p.with_suffix(".npy"), p.with_suffix(".json"))
+    for f in out:
+        check_writable(f, f"--output {png}:" if f != p else "--output")
+    return out
 
 
 def run_render(args) -> int:
     """Handler of ``bssrdf-ref render``."""
-    plan = _plan(args)
     png, npy, js = _outputs(args.output)
+    plan = _plan(args)
     media = _media(args)
     model = None if plan["mc"] else get_model(args.model)
     runs = [_render_one(model, md, plan, args.seed, ch) for ch, md in media]

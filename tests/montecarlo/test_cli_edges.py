@@ -1,0 +1,142 @@
+"""Edges of ``trace`` and ``profile mc`` (issue 17): an output that cannot be written is refused
+before any work, a target whose floor no bin reaches is refused, counts as users type them,
+options named as typed, and ``--tally`` offering only what a run has."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bssrdf_ref.cli import main
+from montecarlo import PlaneStrip, TallySpec, Target, simulate
+from bssrdf_ref import Medium
+
+QUICK = ["trace", "--sigma-s", "1", "--sigma-a", "0.3", "--grid=-2.25:2.25:9", "--quiet"]
+
+
+def _run(argv, capsys):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _one_line(code, out, err, word):
+    lines = err.strip().splitlines()
+    assert code == 2 and out == "" and len(lines) == 1 and word in lines[0], err
+
+
+@pytest.fixture()
+def no_simulate(monkeypatch):
+    """Fail the test if a photon is traced: bad input must be refused before any work."""
+    import importlib
+
+    sim = importlib.import_module("montecarlo.simulate")
+
+    def traced(*a, **k):
+        raise AssertionError("simulate was called: the work started before the input was checked")
+
+    monkeypatch.setattr(sim, "simulate", traced)
+
+
+@pytest.mark.parametrize("where", ["/proc/x.npz", "/proc/no/such/dir/x.npz"])
+def test_an_output_that_cannot_be_written_is_refused_before_tracing(where, capsys, no_simulate):
+    _one_line(*_run([*QUICK, "--photons", "6400", "--output", where], capsys), f"--output {where}")
+
+
+def test_an_output_that_is_a_directory_is_refused(tmp_path, capsys, no_simulate):
+    _one_line(*_run([*QUICK, "--photons", "6400", "--output", str(tmp_path)], capsys), "is a directory")
+
+
+@pytest.mark.parametrize("floor", ["2", "5"])
+def test_a_floor_no_bin_reaches_is_one_line_and_exit_2(floor, tmp_path, capsys):
+    """--floor 5 is above 1/area of every bin (4 for 0.5 x 0.5): refused before tracing. --floor 2
+    is not, but no bin of this medium comes near it: refused after the first round (a bound on
+    a photon run; today it runs until killed)."""
+    code, out, err = _run([*QUICK, "--target-error", "0.05", "--floor", floor, "--output",
+                           str(tmp_path / "r.npz")], capsys)
+    _one_line(code, out, err, f"--floor {floor}")
+    assert "no bin" in err and not (tmp_path / "r.npz").exists()
+
+
+def test_simulate_refuses_a_floor_no_bin_reaches():
+    """The library side: NoBinsCounted (a ValueError) after the first round, not an endless run."""
+    from montecarlo.precision import NoBinsCounted
+
+    spec = TallySpec(plane_strip=PlaneStrip((-2.25, 2.25, 9)))
+    with pytest.raises(NoBinsCounted, match="no bin reaches the floor 2"):
+        simulate(Medium(1.0, 0.3), 0.0, 6400, 1, tallies=spec, progress=False, target=Target(0.05, floor=2.0))
+
+
+def test_a_floor_some_bins_reach_still_runs(tmp_path, capsys):
+    """A floor just below the brightest bin counts that bin: the run goes to its target."""
+    code, out, _ = _run([*QUICK, "--target-error", "0.05", "--floor", "0.2", "--output", str(tmp_path / "r.npz")],
+                        capsys)
+    assert code == 0 and out.startswith("target met")
+
+
+@pytest.mark.parametrize("photons", ["1e4", "10_000", "1.0e4"])
+def test_photons_as_users_type_them(photons, tmp_path, capsys):
+    code, out, _ = _run([*QUICK, "--photons", photons, "--output", str(tmp_path / "r.npz")], capsys)
+    assert code == 0 and "10000 photons in" in out and "on 1 threads" not in out
+
+
+@pytest.mark.parametrize("extra, word", [
+    (["--photons", "1.5"], "--photons"),
+    (["--photons", "many"], "--photons"),
+    (["--target-error", "0"], "--target-error"),
+    (["--target-error", "1.5"], "--target-error"),
+    (["--target-error", "0.1", "--time-limit", "-1"], "--time-limit"),
+    (["--target-error", "0.1", "--time-limit", "inf"], "--time-limit must be a finite number"),
+    (["--target-error", "0.1", "--floor", "-1"], "--floor"),
+    (["--photons", "6400", "--seed", "-2"], "--seed"),
+    (["--photons", "6400", "--threads", "0"], "--threads"),
+])
+def test_bad_options_are_named_as_typed(extra, word, tmp_path, capsys, no_simulate):
+    _one_line(*_run([*QUICK, *extra, "--output", str(tmp_path / "r.npz")], capsys), word)
+
+
+def test_one_thread_is_singular(tmp_path, capsys):
+    code, out, _ = _run([*QUICK, "--photons", "3200", "--threads", "1", "--output", str(tmp_path / "r.npz")], capsys)
+    assert code == 0 and " on 1 thread:" in out
+
+
+@pytest.fixture()
+def run_file(tmp_path, capsys):
+    path = tmp_path / "run.npz"
+    assert main([*QUICK, "--photons", "6400", "--estimator", "nee", "--output", str(path)]) == 0
+    capsys.readouterr()
+    return path
+
+
+def test_profile_mc_names_what_the_run_has(run_file, capsys):
+    """--tally offers the run's own tallies; plane_sector, which no trace option makes, is refused
+    naming what the run has (today: 'tally must be one of energy, plane_nee, radial, total')."""
+    for bad in ("plane_sector", "plane_strip"):
+        code, out, err = _run(["profile", "mc", "--run", str(run_file), "--tally", bad], capsys)
+        _one_line(code, out, err, f"--tally {bad}")
+        assert "it has plane_nee" in err and "energy" not in err and "total" not in err
+
+
+def test_profile_mc_run_of_the_wrong_kind(tmp_path, capsys):
+    (tmp_path / "file.csv").write_text("x,y,rd\n")
+    code, out, err = _run(["profile", "mc", "--run", str(tmp_path / "file.csv")], capsys)
+    _one_line(code, out, err, "--run")
+    assert ".npz" in err and "file.csv.npz" not in err
+    code, out, err = _run(["profile", "mc", "--run", str(tmp_path / "none.npz")], capsys)
+    _one_line(code, out, err, "not found")
+
+
+def test_profile_mc_csv_says_it_holds_bin_averages(run_file, capsys):
+    code, out, _ = _run(["profile", "mc", "--run", str(run_file)], capsys)
+    first, header = out.splitlines()[:2]
+    assert code == 0 and first.startswith("# profile mc: bin averages") and header == "x,y,rd,rd_stderr"
+    assert "bins=plane_nee" in first and "x_edges=-2.25:2.25:10" in first and "points=centres" in first
+
+
+def test_a_closed_pipe_ends_quietly():
+    """``bssrdf-ref scenes | head -2``: no BrokenPipeError traceback."""
+    p = subprocess.run(f"'{sys.executable}' -m bssrdf_ref.cli scenes | head -2", shell=True, capture_output=True,
+                       text=True, timeout=120)
+    assert len(p.stdout.splitlines()) == 2
+    assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
