@@ -281,19 +281,21 @@ def profile_from_run(res, x_range=None, order="all", tally=None):
 def bins_comment(res, tally: str, binned: bool = True) -> str:
     """The comment line that opens a ``profile mc`` CSV: its values are bin averages, over which
     bins, of which medium and angle (``key=value`` words, read back by ``compare --csv``).
-    ``binned`` False: the points of ``--x`` take the value of the bin they fall in."""
+    ``grid`` is START:STOP:N bins, as ``trace --grid`` takes it. ``binned`` False: the points of
+    ``--x`` take the value of the bin they fall in."""
     m = res.medium
     if tally == "radial":
         e = res.arrays["radial/r_edges"]
-        where = f"bins=radial r_edges={e[0]!r}:{e[-1]!r}:{e.size}"
+        where = f"bins=radial r_grid={float(e[0])!r}:{float(e[-1])!r}:{e.size - 1}"
     else:
         e = res.arrays[f"{tally}/x_edges"]
         t = getattr(res.tallies, tally)
-        across = (f"strip_width={t.width!r}" if hasattr(t, "width") else f"half_angle_deg={t.half_angle_deg!r}")
-        where = f"bins={tally} x_edges={e[0]!r}:{e[-1]!r}:{e.size} {across}"
+        across = (f"strip_width={float(t.width)!r}" if hasattr(t, "width")
+                  else f"half_angle_deg={float(t.half_angle_deg)!r}")
+        where = f"bins={tally} grid={float(e[0])!r}:{float(e[-1])!r}:{e.size - 1} {across}"
     at = "points=centres" if binned else "points=resampled"
-    return (f"# profile mc: bin averages, not point values; {where} {at}; sigma_s={m.sigma_s!r} "
-            f"sigma_a={m.sigma_a!r} g={m.g!r} eta={m.eta!r} theta_i={res.theta_i!r}")
+    return (f"# profile mc: bin averages, not point values; {where} {at}; sigma_s={float(m.sigma_s)!r} "
+            f"sigma_a={float(m.sigma_a)!r} g={float(m.g)!r} eta={float(m.eta)!r} theta_i={float(res.theta_i)!r}")
 
 
 def load_run(path, option: str = "--run"):

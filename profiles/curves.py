@@ -43,9 +43,10 @@ __all__ = ["Curve", "read_curve_csv", "TabulatedCurve", "curve_bin_averages", "b
 
 HEADERS = (("x", "y", "rd"), ("x", "y", "rd", "rd_stderr"))
 COMMENT_KEYS = ("sigma_s", "sigma_a", "g", "eta", "theta_i")
-#: what a binned dump's comment states (``bssrdf-ref profile mc`` writes them): the tally, its edges,
+#: what a binned dump's comment states (``bssrdf-ref profile mc`` writes them): the tally, its bins
+#: (``grid=START:STOP:N``, N bins, as ``trace --grid`` takes them),
 #: the bins' extent across the plane, and whether the points are the bin centres
-BIN_KEYS = ("bins", "x_edges", "r_edges", "strip_width", "half_angle_deg", "points")
+BIN_KEYS = ("bins", "grid", "r_grid", "strip_width", "half_angle_deg", "points")
 MIN_POINTS = 2
 
 
@@ -254,7 +255,8 @@ def _check_stated(curve: Curve, reference: Reference) -> None:
 
 
 def _grid_text(edges) -> str:
-    return f"{edges[0]:g}:{edges[-1]:g}:{len(edges)}"
+    """Bin edges as ``trace --grid`` takes them: START:STOP:N with N bins."""
+    return f"{edges[0]:g}:{edges[-1]:g}:{len(edges) - 1}"
 
 
 def _at_centres(curve: Curve, reference: Reference) -> bool:
@@ -271,16 +273,16 @@ def _binning_mismatch(curve: Curve, reference: Reference) -> str | None:
     if tally not in ("plane_nee", "plane_strip"):
         return (f"its bins are the {tally} tally's, not plane-of-incidence rectangles (x bin x strip) like the "
                 "scene's")
-    edges = b.get("x_edges", "")
+    grid = b.get("grid", "")
     try:
-        lo, hi, n = edges.split(":")
-        mine = np.linspace(float(lo), float(hi), int(n))
+        lo, hi, n = grid.split(":")
+        mine = np.linspace(float(lo), float(hi), int(n) + 1)
     except ValueError:
-        return f"its comment states x_edges={edges!r}, not START:STOP:N"
+        return f"its comment states grid={grid!r}, not START:STOP:N"
     e = reference.x_edges
     width = float(np.max(np.diff(e)))
     if mine.size != e.size or np.max(np.abs(mine - e)) > 1e-9 * width:
-        return f"its x edges are {_grid_text(mine)}, the scene's {_grid_text(e)}"
+        return f"its bins are {_grid_text(mine)}, the scene's {_grid_text(e)}"
     try:
         strip = float(b.get("strip_width", "nan"))
     except ValueError:

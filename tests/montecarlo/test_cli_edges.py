@@ -131,7 +131,7 @@ def test_profile_mc_csv_says_it_holds_bin_averages(run_file, capsys):
     code, out, _ = _run(["profile", "mc", "--run", str(run_file)], capsys)
     first, header = out.splitlines()[:2]
     assert code == 0 and first.startswith("# profile mc: bin averages") and header == "x,y,rd,rd_stderr"
-    assert "bins=plane_nee" in first and "x_edges=-2.25:2.25:10" in first and "points=centres" in first
+    assert "bins=plane_nee" in first and "grid=-2.25:2.25:9" in first and "points=centres" in first
 
 
 def test_a_closed_pipe_ends_quietly():
