@@ -95,8 +95,8 @@ def test_a_fresh_run_of_the_same_medium_agrees_bin_to_bin(tmp_path, capsys):
     and compared with the stored reference. Independent unbiased runs give z-scores of unit
     variance: over the ~25 bins where both are precise enough (20 at least), RMS z > 1.8 has
     probability below 2e-6 for independent normal z (chi-square with 20 degrees of freedom above
-    64.8). Today (the dump averaged over the bins a second time) the RMS z-score is 3.2, with z ~ 11
-    at |x| = 0.5."""
+    64.8). Averaged over the bins a second time (before issue 17) this run gave RMS z 2.94 and
+    max |z| 10.4, next to the entry point."""
     run = tmp_path / "run.npz"
     assert main(["trace", "--sigma-s", "1", "--sigma-a", "0.01", "--photons", "200000", "--seed", "11",
                  "--estimator", "nee", "--quiet", "--output", str(run)]) == 0
