@@ -136,7 +136,7 @@ def _compare_csv(path: str, ref, run=None) -> CompareOutcome:
         print(f"  bin averages      the file's own values, bin to bin: it is a dump of these very bins ({how})")
     else:
         print("  bin averages      Akima interpolation in log Rd along each line (PCHIP in Rd where a value <= 0), "
-              "8 x 4 Gauss-Legendre nodes per bin "
+              "averaged by the adaptive cubature of the models (to 1e-3 or 0.2 of the reference's standard error) "
               f"(x bin x strip |y| <= {0.5 * ref.strip_width:g}), as for the models")
     if own is None and lines == 1 and ref.scene.theta_i > 0:
         print(f"  note              one line at y = 0: across the strip the curve is taken as radially symmetric, "
