@@ -16,6 +16,11 @@ from montecarlo import Result
 from montecarlo.cli import parse_range
 
 
+def _rows(text):
+    """The data lines of a profile CSV: after the header, without the comment that says they are bin averages."""
+    return [ln for ln in text.strip().splitlines() if not ln.startswith("#")][1:]
+
+
 def _run(argv, capsys):
     code = main(argv)
     out, err = capsys.readouterr()
@@ -53,7 +58,7 @@ def test_trace_material(tmp_path, capsys):
 def test_profile_csv_and_json(stored, tmp_path, capsys):
     path, _ = stored
     code, text, _ = _run(["profile", "mc", "--run", str(path)], capsys)
-    lines = text.strip().splitlines()
+    lines = [ln for ln in text.strip().splitlines() if not ln.startswith("#")]  # a comment says: bin averages
     assert code == 0 and lines[0] == "x,y,rd,rd_stderr" and len(lines) == 18
     rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
     res = Result.load(path)
@@ -84,7 +89,7 @@ def test_profile_mc_order_and_tally(stored, capsys):
         code, text, err = _run(["profile", "mc", "--run", str(path), "--tally", "plane_strip", "--order", order],
                                capsys)
         assert code == 0, err
-        got[order] = np.array([[float(v) for v in ln.split(",")] for ln in text.strip().splitlines()[1:]])
+        got[order] = np.array([[float(v) for v in ln.split(",")] for ln in _rows(text)])
         np.testing.assert_array_equal(got[order][:, 2], res.plane_profile(order, tally="plane_strip")[1])
     np.testing.assert_allclose(got["single"][:, 2] + got["multiple"][:, 2], got["all"][:, 2], rtol=1e-12, atol=1e-15)
 
@@ -95,7 +100,7 @@ def test_profile_mc_radial_at_normal_incidence(tmp_path, capsys):
                  "--grid=-2.25:2.25:9", "--output", str(path)], capsys)[0] == 0
     code, text, err = _run(["profile", "mc", "--run", str(path), "--tally", "radial"], capsys)
     assert code == 0, err
-    rows = np.array([[float(v) for v in ln.split(",")] for ln in text.strip().splitlines()[1:]])
+    rows = np.array([[float(v) for v in ln.split(",")] for ln in _rows(text)])
     x, rd, _ = Result.load(path).plane_profile(tally="radial")
     np.testing.assert_array_equal(rows[:, 0], x)
     np.testing.assert_array_equal(rows[:, 2], rd)
@@ -122,7 +127,7 @@ def test_trace_bad_input(tmp_path, capsys, argv, match):
 @pytest.mark.parametrize("argv, match", [
     (["--x", "-10:10:5"], "inside the stored bins"),
     (["--order", "order_7"], "--order"),
-    (["--tally", "radial"], "theta_i"),
+    (["--tally", "radial"], "--tally radial: the run has no such tally"),
     (["--tally", "spiral"], "--tally"),
     (["--sigma-s", "1"], "--sigma-s is not for 'profile mc'"),
     (["--theta-i", "10"], "--theta-i is not for 'profile mc'"),
@@ -181,7 +186,9 @@ def test_interrupted_trace_saves_the_partial_run_and_exits_130(tmp_path, capsys,
     monkeypatch.setattr(sim, "simulate", stop)
     code, out, err = _run(["trace", "--sigma-s", "1", "--sigma-a", "0.1", "--photons", "3200", "--quiet",
                            "--output", str(tmp_path / "none.npz")], capsys)
-    assert code == 130 and out == "" and err.strip() == "bssrdf-ref: interrupted"
+    lines = err.strip().splitlines()
+    assert code == 130 and out == "" and len(lines) == 1 and lines[0].startswith("bssrdf-ref: interrupted")
+    assert "nothing was saved" in lines[0]
     assert not (tmp_path / "none.npz").exists()
 
 
@@ -208,9 +215,9 @@ def test_ctrl_c_on_a_real_trace(tmp_path):
 
 
 @pytest.mark.parametrize("extra, match", [
-    (["--target-error", "0"], "target error"), (["--target-error", "1"], "target error"),
-    (["--target-error", "-0.1"], "target error"), (["--target-error", "0.1", "--time-limit", "-1"], "time limit"),
-    (["--target-error", "0.1", "--floor", "0"], "floor"), (["--floor", "1e-6", "--photons", "6400"], "--target-error"),
+    (["--target-error", "0"], "--target-error"), (["--target-error", "1"], "--target-error"),
+    (["--target-error", "-0.1"], "--target-error"), (["--target-error", "0.1", "--time-limit", "-1"], "--time-limit"),
+    (["--target-error", "0.1", "--floor", "0"], "--floor"), (["--floor", "1e-6", "--photons", "6400"], "--target-error"),
     ([], "--photons N or --target-error"),
 ])
 def test_trace_target_bad_input(tmp_path, capsys, extra, match):
