@@ -57,7 +57,7 @@ def add_trace_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "trace", help="trace photons into a half-space and store the run (Rd with standard errors)",
         description="Trace a pencil beam into a homogeneous half-space with the numba photon tracer and store "
-                    "the tallies (DESIGN §1 units: exitance per unit area per unit incident power) with "
+                    "the tallies (docs/design.md §1: exitance per unit area per unit incident power) with "
                     "batch-means standard errors as an .npz + .json run.",
         epilog=TRACE_EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_trace_arguments(p)

@@ -177,7 +177,7 @@ def run_render(args) -> int:
         "seed": args.seed,
         "image": {"file": npy.name, "shape": list(image.shape),
                   "axes": "M[iy, ix] (, channel): x = -W + (ix + 1/2) 2W/P, y likewise; the PNG shows +y up",
-                  "units": "exitance per unit area for incident power 1 per unit area on the lit disk (DESIGN §1)"},
+                  "units": "exitance per unit area for incident power 1 per unit area on the lit disk (docs/design.md §1)"},
         "power": {"image": power, "expected": expected,
                   "left_the_frame": [1.0 - p / e if e > 0 else None for p, e in zip(power, expected)],
                   "note": "image = sum of M times the pixel area; expected = total diffuse reflectance x pi R^2"},
