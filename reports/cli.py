@@ -12,7 +12,7 @@ import math
 import sys
 
 import profiles
-from bssrdf_ref.cli import add_medium_arguments, medium_from_args, parse_names
+from bssrdf_ref.cli import add_medium_arguments, medium_from_args, parse_count, parse_names
 from bssrdf_ref.validation import check_theta_i
 
 from . import OUT_DIR, build_reports, family_of
@@ -134,7 +134,7 @@ def add_commands(subparsers) -> None:
     _add_models_option(sp)
     sp.add_argument("--fresh", action="store_true",
                     help="trace small fresh references (progress shown) instead of reading the stored ones")
-    sp.add_argument("--photons", type=int, metavar="N",
+    sp.add_argument("--photons", type=parse_count, metavar="N",
                     help="with --fresh: photons per scene (default a tenth of the scene's budget)")
     sp.add_argument("--data", metavar="DIR", help="directory of the stored references (default profiles/data)")
     sp.add_argument("--out", metavar="DIR", help="output directory (default reports/out)")
