@@ -37,7 +37,8 @@ from .validation import require_finite
 
 __all__ = ["main", "build_parser", "Parser", "parse_range", "parse_names", "add_medium_arguments",
            "medium_from_args", "format_profile", "write_output", "add_model_commands", "add_profile_source",
-           "allow_negative_ranges", "parse_count", "check_writable", "plural", "COMMANDS_GROUP", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
+           "allow_negative_ranges", "parse_count", "check_writable", "plural", "COMMANDS_GROUP", "EXIT_BAD_INPUT",
+           "EXIT_INTERRUPTED"]
 
 COMMANDS_GROUP = "bssrdf_ref.commands"
 EXIT_BAD_INPUT = 2

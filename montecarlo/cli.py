@@ -20,12 +20,13 @@ import sys
 
 import numpy as np
 
-from bssrdf_ref.cli import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, add_medium_arguments, add_profile_source,
+from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_source,
                             allow_negative_ranges, check_writable, medium_from_args, parse_count, plural, write_output)
 from bssrdf_ref.cli import parse_range as parse_points
 
 __all__ = ["add_commands", "add_trace_parser", "add_trace_arguments", "run_trace", "add_profile_mc_options",
-           "run_profile_mc", "load_run", "bins_comment", "check_run_options", "check_floor", "parse_range", "allow_negative_ranges"]
+           "run_profile_mc", "load_run", "bins_comment", "check_run_options", "check_floor", "parse_range",
+           "allow_negative_ranges"]
 
 TRACE_EXAMPLE = """example:
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.01 --theta-i 45 --photons 1000000 --seed 1 --output run.npz

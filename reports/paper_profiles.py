@@ -75,7 +75,8 @@ def panel_data(ev, scene_name: str) -> dict | None:
     x, rd, err = ref.profile()
     sc = ref.scene
     d = {"scene": scene_name, "x_ref": x, "rd_ref": rd, "stderr_ref": err, "x_model": X_MODEL,
-         "rd_model": {}, "status": {}, "rel_error": {}, "rms": {}, "max": {}, "total": {}, "floor": panel_floor(rd, err),
+         "rd_model": {}, "status": {}, "rel_error": {}, "rms": {}, "max": {}, "total": {},
+         "floor": panel_floor(rd, err),
          "reference_total": ref.total, "reference_total_stderr": ref.total_stderr,
          "sigma_a": sc.medium.sigma_a, "theta_i": sc.theta_i, "eta": sc.medium.eta,
          "albedo_reduced": sc.medium.albedo_reduced, "mfp": sc.medium.mean_free_path, "models": ev.models}
@@ -127,8 +128,8 @@ def draw_panel(ax, axe, d, sa=None):
     for name in d["models"]:
         st = model_style(name, d["models"])
         y = np.where(d["rd_model"][name] > 0, d["rd_model"][name], np.nan)
-        ax.plot(d["x_model"], y, color=st["color"], ls=st["ls"], lw=1.3, label=labels.get(name) or get_model(name).label,
-                zorder=3)
+        ax.plot(d["x_model"], y, color=st["color"], ls=st["ls"], lw=1.3,
+                label=labels.get(name) or get_model(name).label, zorder=3)
     ax.set_yscale("log")
     ax.set_ylim(floor, d.get("y_max", 10.0))
     _x_axis(ax, x_lim)

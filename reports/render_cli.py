@@ -40,8 +40,9 @@ RENDER_EXAMPLE = """examples:
   bssrdf-ref render mc --material skin1 --channel r --light disk:1 --theta-i 45 --samples 200000 --output mc.png
 
 MODEL is a registered model ('bssrdf-ref models'); 'mc' is the photon tracer's image (the pencil
-beam's 2D map convolved with the disk; collimated disk light only, not the sky). --samples is N samples of transmitted light per frame for the
-estimator (default 256) and photons per frame for mc (default 200000). --extent defaults to 2R.
+beam's 2D map convolved with the disk; the collimated disk light only, not the sky). --samples is N
+samples of transmitted light per frame for the estimator (default 256) and photons per frame for mc
+(default 200000). --extent defaults to 2R.
 """
 
 _DEFAULTS = {"samples": 256, "frames": 16, "mc_samples": 200_000, "mc_frames": 1}
@@ -177,7 +178,8 @@ def run_render(args) -> int:
         "seed": args.seed,
         "image": {"file": npy.name, "shape": list(image.shape),
                   "axes": "M[iy, ix] (, channel): x = -W + (ix + 1/2) 2W/P, y likewise; the PNG shows +y up",
-                  "units": "exitance per unit area for incident power 1 per unit area on the lit disk (docs/design.md §1)"},
+                  "units": "exitance per unit area for incident power 1 per unit area on the lit disk "
+                           "(docs/design.md §1)"},
         "power": {"image": power, "expected": expected,
                   "left_the_frame": [1.0 - p / e if e > 0 else None for p, e in zip(power, expected)],
                   "note": "image = sum of M times the pixel area; expected = total diffuse reflectance x pi R^2"},

@@ -187,7 +187,8 @@ def advise_medium(ev, medium, theta_i: float = 0.0, tolerance: float = 0.05, tra
             raise KeyboardInterrupt
         ev.refs.add(profiles.Reference(sc, res))
         a = advise(ev, sc.name, tolerance)
-        a.via = (f"advice from a run traced for it now (no catalogue scene is near {_medium_text(_params(medium, theta_i))}"
+        asked = _medium_text(_params(medium, theta_i))
+        a.via = (f"advice from a run traced for it now (no catalogue scene is near {asked}"
                  f"{'' if t is None else ' in every term'}): {res.photons:,d} photons in "
                  f"{res.stats['runtime_s']:.0f} s; {res.target_line().strip()}")
         return a

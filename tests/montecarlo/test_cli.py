@@ -219,7 +219,8 @@ def test_ctrl_c_on_a_real_trace(tmp_path):
 @pytest.mark.parametrize("extra, match", [
     (["--target-error", "0"], "--target-error"), (["--target-error", "1"], "--target-error"),
     (["--target-error", "-0.1"], "--target-error"), (["--target-error", "0.1", "--time-limit", "-1"], "--time-limit"),
-    (["--target-error", "0.1", "--floor", "0"], "--floor"), (["--floor", "1e-6", "--photons", "6400"], "--target-error"),
+    (["--target-error", "0.1", "--floor", "0"], "--floor"),
+    (["--floor", "1e-6", "--photons", "6400"], "--target-error"),
     ([], "--photons N or --target-error"),
 ])
 def test_trace_target_bad_input(tmp_path, capsys, extra, match):

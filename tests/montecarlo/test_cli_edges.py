@@ -5,12 +5,11 @@ options named as typed, and ``--tally`` offering only what a run has."""
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
+from bssrdf_ref import Medium
 from bssrdf_ref.cli import main
 from montecarlo import PlaneStrip, TallySpec, Target, simulate
-from bssrdf_ref import Medium
 
 QUICK = ["trace", "--sigma-s", "1", "--sigma-a", "0.3", "--grid=-2.25:2.25:9", "--quiet"]
 

@@ -6,7 +6,6 @@ instead of stalling the suite."""
 import http.server
 import os
 import signal
-import socket
 import socketserver
 import subprocess
 import sys

@@ -18,7 +18,8 @@ def _dump(path, ref, rd, se, comment=True, x=None, edges=None, strip=None):
     x = ref.x if x is None else x
     lines = []
     if comment:
-        lines.append(f"# profile mc: bin averages, not point values; bins=plane_nee grid={float(e[0])!r}:{float(e[-1])!r}:{e.size - 1} "
+        grid = f"{float(e[0])!r}:{float(e[-1])!r}:{e.size - 1}"
+        lines.append(f"# profile mc: bin averages, not point values; bins=plane_nee grid={grid} "
                      f"strip_width={ref.strip_width if strip is None else strip!r} points=centres; "
                      f"sigma_s={m.sigma_s!r} sigma_a={m.sigma_a!r} g={m.g!r} eta={m.eta!r} theta_i={sc.theta_i!r}")
     lines.append("x,y,rd,rd_stderr")

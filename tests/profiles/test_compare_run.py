@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import profiles
+from bssrdf_ref import Medium
 from bssrdf_ref.cli import main
 from bssrdf_ref.models import get_model
 from montecarlo import Radial, TallySpec, simulate
-from bssrdf_ref import Medium
 
 MEDIUM = ["--sigma-s", "2", "--sigma-a", "0.2", "--g", "0.5", "--eta", "1.3", "--theta-i", "30"]
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -88,12 +88,10 @@ def test_plot_of_a_curve_and_its_panel_data(run, tmp_path, capsys):
     png = tmp_path / "c.png"
     assert main(["compare", "--csv", str(dump), "--run", str(run), "--plot", str(png)]) == 0
     assert png.read_bytes()[:8] == PNG
-    captured = {}
     import profiles.cli as pc
 
     ref = reference_of_run(run)
-    captured["o"] = pc._compare_csv(str(dump), ref, str(run))
-    d = panel_of(captured["o"])
+    d = panel_of(pc._compare_csv(str(dump), ref, str(run)))
     np.testing.assert_array_equal(d["rd_ref"], ref.rd)
     np.testing.assert_array_equal(d["heavy_tail"], ref.heavy_tail())
     used = np.isfinite(d["used"])
