@@ -78,7 +78,7 @@ def _against(ref, run) -> str:
     m = res.medium
     return (f"on run {run} (σs={m.sigma_s:g} σa={m.sigma_a:g} g={m.g:g} η={m.eta:g}, θi={res.theta_i:g}°, "
             f"{res.photons:,d} photons{', partial' if res.partial else ''}, {ref.plane_tally} bins "
-            f"{ref.x_edges[0]:g}:{ref.x_edges[-1]:g}:{ref.x_edges.size} x strip {ref.strip_width:g})")
+            f"{ref.x_edges[0]:g}:{ref.x_edges[-1]:g}:{ref.x_edges.size - 1} x strip {ref.strip_width:g})")
 
 
 def _require_bins(c, ref, run) -> None:
