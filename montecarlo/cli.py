@@ -202,7 +202,7 @@ def run_trace(args, out=None) -> int:
     opt = {k: opt.get(k, DEFAULTS[k]) for k in ("absorption", "boundary", "max_events", "batches")}
     for p in run_paths(check_writable(args.output)):  # the .npz and the .json manifest beside it
         check_writable(p)
-    from .distributed import scheduler
+    from .distributed import WorkersLost, scheduler
 
     try:
         with scheduler(args.scheduler) as client:
@@ -215,6 +215,9 @@ def run_trace(args, out=None) -> int:
         print(f"bssrdf-ref: interrupted before a batch finished: nothing was saved ({args.output} not written)",
               file=sys.stderr)
         return EXIT_INTERRUPTED
+    except WorkersLost as exc:  # the cluster lost its workers before a batch finished
+        print(f"bssrdf-ref: error: {exc}; nothing was saved ({args.output} not written)", file=sys.stderr)
+        return 1
     path = res.save(args.output)
     out.write(res.target_line())
     t, te = res.total()
@@ -224,9 +227,14 @@ def run_trace(args, out=None) -> int:
              else plural(s["threads"], "thread"))
     print(f"Rd total = {t:.6g} ± {te:.2g}  (single {res.total('single')[0]:.6g}, multiple "
           f"{res.total('multiple')[0]:.6g}; specular {res.energy()['specular'][0]:.6g} not included)", file=out)
-    print(f"{res.photons} photons{' (interrupted: partial run)' if res.partial else ''} in {s['runtime_s']:.2f} s "
+    why = " (the cluster lost its workers: partial run)" if ran.get("lost") else " (interrupted: partial run)"
+    print(f"{res.photons} photons{why if res.partial else ''} in {s['runtime_s']:.2f} s "
           f"on {where}: {s['photons_per_s']:.3g} photons/s, {s['events_per_s']:.3g} events/s", file=out)
     print(f"wrote {path} and {path.with_suffix('.json')}", file=out)
+    if ran.get("lost"):
+        print(f"bssrdf-ref: error: {ran['lost']}; the {res.photons:,d} photons of the finished batches are saved in "
+              f"{path} as a partial run", file=sys.stderr)
+        return 1
     if res.partial:
         print(f"bssrdf-ref: interrupted: the {res.photons:,d} photons of the finished batches are saved in {path} "
               "as a partial run", file=sys.stderr)

@@ -24,16 +24,22 @@ import signal
 import socket
 import struct
 import threading
+import time
 from urllib.parse import urlsplit
 
 import numpy as np
 
-__all__ = ["DaskRound", "connect", "scheduler", "probe_scheduler", "CONNECT_TIMEOUT_S", "WORKER_WAIT_S"]
+__all__ = ["DaskRound", "connect", "scheduler", "probe_scheduler", "CONNECT_TIMEOUT_S", "WORKER_WAIT_S", "LOST_WAIT_S",
+           "WorkersLost"]
 
 #: seconds to reach a scheduler before giving up
 CONNECT_TIMEOUT_S = 5.0
 #: seconds to wait for a first worker to join a scheduler that has none
 WORKER_WAIT_S = 10.0
+#: seconds a run goes on with no worker in the cluster before it stops with the batches it has
+LOST_WAIT_S = 30.0
+#: seconds between two looks at the cluster's workers during a round
+_LOOK_S = 2.0
 #: a dask comm opens with the 8-byte length of its first message; a scheduler's handshake is far below this
 _MAX_HANDSHAKE_BYTES = 1 << 20
 
@@ -44,6 +50,10 @@ def _require():
     except ImportError:
         raise ValueError("a dask scheduler needs the optional dependencies: pip install -e '.[dask]' "
                          "(dask and distributed)") from None
+
+
+class WorkersLost(RuntimeError):
+    """The cluster had no worker left for :data:`LOST_WAIT_S` seconds before any batch finished."""
 
 
 def _host_port(address: str) -> tuple[str, int] | None:
@@ -187,9 +197,11 @@ class DaskRound:
     """One round of batches as tasks on ``client``'s workers (the runner interface of
     :class:`montecarlo.simulate._LocalRound`)."""
 
-    def __init__(self, client):
+    def __init__(self, client, lost_wait: float | None = None):
         _require()
         self.client = client
+        self.lost_wait = float(LOST_WAIT_S if lost_wait is None else lost_wait)
+        self.lost: str | None = None  # why the run stopped early: the cluster had no worker left
         self._where = self._ask()
 
     def _ask(self) -> dict:
@@ -203,7 +215,28 @@ class DaskRound:
             now = self._ask()
         except Exception:  # a cluster shutting down
             now = {"workers": 0}
-        return {**self._where, "workers": max(self._where["workers"], now["workers"])}
+        out = {**self._where, "workers": max(self._where["workers"], now["workers"])}
+        return {**out, "lost": self.lost} if self.lost else out
+
+    def _workers_now(self) -> int:
+        try:
+            return self._ask()["workers"]
+        except Exception:  # the scheduler itself is gone or not answering
+            return 0
+
+    def _alone_too_long(self, state: dict) -> bool:
+        """Looks at the cluster every :data:`_LOOK_S` s; True once it has had no worker for
+        ``lost_wait`` s (the scheduler would wait for one forever, and the run with it)."""
+        now = time.monotonic()
+        if now - state["looked"] < _LOOK_S:
+            return False
+        state["looked"] = now
+        if self._workers_now() > 0:
+            state["alone_since"] = None
+            return False
+        if state["alone_since"] is None:
+            state["alone_since"] = now
+        return now - state["alone_since"] >= self.lost_wait
 
     def run(self, p, tg, wp, states, n_photons, shapes, should_stop, on_progress):
         from distributed import wait
@@ -221,6 +254,7 @@ class DaskRound:
         raw = {t: np.zeros((nb,) + tuple(shapes[t])) for t in shapes}
         done_photons = 0
         pending = set(futures)
+        watch = {"looked": time.monotonic(), "alone_since": None}
         try:
             while pending:
                 try:
@@ -237,6 +271,11 @@ class DaskRound:
                     f.release()
                 on_progress(done_photons)
                 if pending and should_stop():
+                    self.client.cancel(list(pending))
+                    break
+                if pending and self._alone_too_long(watch):
+                    self.lost = (f"the cluster at {self._where['scheduler']} has had no worker for "
+                                 f"{self.lost_wait:g} s; {len(pending)} batches of the round were not traced")
                     self.client.cancel(list(pending))
                     break
         except BaseException:

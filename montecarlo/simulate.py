@@ -439,6 +439,9 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
                 if intr.hit:
                     stopped_by = "interrupt"
                     break
+                if getattr(runner, "lost", None):  # a cluster left with no worker (montecarlo.distributed)
+                    stopped_by = "workers_lost"
+                    break
                 if should_stop():  # a round cut short: stats["target"]["met"] still says where it got
                     stopped_by = "time_limit"
                     break
@@ -461,6 +464,10 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     n_b = diag[:, D_PHOTONS]
     n_done = int(n_b.sum())
     if n_done == 0:
+        if stopped_by == "workers_lost":
+            from .distributed import WorkersLost
+
+            raise WorkersLost(runner.lost)
         raise KeyboardInterrupt
 
     W = tallies.view_weights()
@@ -512,7 +519,7 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
 
     stats["energy"] = {e: [num(f"energy/{e}"), num(f"energy/{e}/stderr")] for e in ENERGY_NAMES}
     stats["total"] = [num("total/all"), num("total/all/stderr")]
-    partial = stopped_by == "interrupt" or (target is None and n_done < photons)
+    partial = stopped_by in ("interrupt", "workers_lost") or (target is None and n_done < photons)
     res = Result(medium=medium, theta_i=theta_i, photons=n_done, photons_requested=photons, seed=seed,
                  tallies=tallies, options=opts, partial=partial, arrays=arrays, stats=stats,
                  version=bssrdf_ref.__version__, kernel_hash=kernel_hash())

@@ -139,3 +139,37 @@ def test_a_closed_pipe_ends_quietly():
                        text=True, timeout=120)
     assert len(p.stdout.splitlines()) == 2
     assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
+
+
+def test_a_run_whose_cluster_lost_its_workers_says_what_was_saved(tmp_path, capsys, monkeypatch):
+    """The tracer's report of a cluster left with no worker (montecarlo.distributed.DaskRound.lost)
+    becomes one line and exit code 1: the partial run's file, or that nothing was saved."""
+    import dataclasses
+    import importlib
+
+    from montecarlo.distributed import WorkersLost
+
+    sim = importlib.import_module("montecarlo.simulate")
+    real = sim.simulate
+    why = "the cluster at tcp://127.0.0.1:1 has had no worker for 30 s; 40 batches of the round were not traced"
+
+    def lost_midway(*a, **k):
+        res = real(*a, **k)
+        return dataclasses.replace(res, partial=True, stats={**res.stats, "ran_on": {"scheduler": "tcp://127.0.0.1:1",
+                                                                                     "workers": 2, "lost": why}})
+
+    monkeypatch.setattr(sim, "simulate", lost_midway)
+    path = tmp_path / "part.npz"
+    code, out, err = _run([*QUICK, "--photons", "3200", "--output", str(path)], capsys)
+    lines = err.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and why in lines[0] and f"saved in {path}" in lines[0]
+    assert " on 2 dask workers" in out and "(the cluster lost its workers: partial run)" in out
+
+    def lost_at_once(*a, **k):
+        raise WorkersLost(why)
+
+    monkeypatch.setattr(sim, "simulate", lost_at_once)
+    code, out, err = _run([*QUICK, "--photons", "3200", "--output", str(tmp_path / "none.npz")], capsys)
+    lines = err.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and why in lines[0] and "nothing was saved" in lines[0]
+    assert not (tmp_path / "none.npz").exists()

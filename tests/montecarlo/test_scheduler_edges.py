@@ -127,3 +127,67 @@ def test_ctrl_c_on_a_local_cluster_is_one_line_that_says_what_was_saved(tmp_path
         assert " on 0 dask workers" not in stdout
     else:
         assert "nothing was saved" in lines[0]
+
+
+def _tasks_known(dask_scheduler):
+    return len(dask_scheduler.tasks)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("when", ["busy", "after_one"])
+def test_a_cluster_left_without_workers_stops_the_run_and_says_so(monkeypatch, when):
+    """Every worker leaves while the run's tasks are queued (``cluster.scale(0)``: no nanny brings
+    them back): the scheduler would wait forever; the run stops after LOST_WAIT_S (2 s here) with
+    the batches that had finished, marked partial and saying why, or, when none had, raises
+    WorkersLost. ``busy``: the workers leave as soon as they hold a task (either outcome);
+    ``after_one``: once the scheduler has forgotten a task, i.e. the run collected its batch (a
+    partial run). Today the run waits for a worker with no word."""
+    import montecarlo.distributed as md
+    from bssrdf_ref import Medium
+    from montecarlo import PlaneStrip, TallySpec, simulate
+
+    monkeypatch.setattr(md, "LOST_WAIT_S", 2.0, raising=False)
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+    c = distributed.Client(cluster)
+    done = threading.Event()
+
+    def leave_when_busy():  # an event, not a clock: the workers leave while they hold tasks of the run
+        most = 0
+        while not done.is_set():
+            known = c.run_on_scheduler(_tasks_known)
+            most = max(most, known)
+            ready = any(c.processing().values()) if when == "busy" else 0 < known < most
+            if ready:
+                cluster.scale(0)
+                return
+            done.wait(0.05)
+
+    watcher = threading.Thread(target=leave_when_busy, daemon=True)
+    result = {}
+
+    def run():
+        try:
+            result["res"] = simulate(Medium(1.0, 0.01), 0.0, 6_400_000, 1, progress=False, client=c,
+                                     tallies=TallySpec(plane_strip=PlaneStrip((-4.25, 4.25, 17))))
+        except getattr(md, "WorkersLost", RuntimeError) as exc:
+            result["lost"] = str(exc)
+
+    try:
+        watcher.start()
+        t = threading.Thread(target=run, daemon=True)
+        t.start()
+        t.join(BOUND_S)
+        done.set()
+        assert not t.is_alive(), "the run still waits for a worker"
+    finally:
+        c.close()
+        cluster.close()
+    print("partial run" if "res" in result else "nothing finished")
+    if when == "after_one":
+        assert "res" in result, result
+    if "res" in result:
+        res = result["res"]
+        assert res.partial and "no worker for 2 s" in res.stats["ran_on"]["lost"]
+        assert 0 < res.photons < 6_400_000
+    else:
+        assert "no worker for 2 s" in result["lost"]
