@@ -46,7 +46,8 @@ from . import kernel, variance as _variance
 from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, D_N_CUT, D_PHOTONS, D_ROULETTE, \
     D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, launch_parameters
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
-from .precision import SPATIAL, Target, batch_means, heavy_tail, next_round, target_status, target_tallies
+from .precision import (SPATIAL, NoBinsCounted, Target, batch_means, floor_out_of_reach, heavy_tail, next_round,
+                        target_status, target_tallies)
 from .result import ENERGY_NAMES, Result
 from .rng import batch_states
 from .tallies import TallySpec
@@ -213,7 +214,13 @@ class TargetRule:
         self.status = None
 
     def observe(self, plan: RunPlan, sums: dict, n_b: np.ndarray) -> None:
-        self.status = target_status(self.target, plan.tallies, _target_values(plan, sums, n_b))
+        """The target's status; :class:`~montecarlo.precision.NoBinsCounted` when no bin can ever
+        count (the floor above every bin the target would count)."""
+        values = _target_values(plan, sums, n_b)
+        self.status = target_status(self.target, plan.tallies, values)
+        why = floor_out_of_reach(self.target, plan.tallies, values) if self.status.counted == 0 else None
+        if why:
+            raise NoBinsCounted(why, self.target.floor, max(float(np.max(v[0])) for v in values.values()))
 
     def decide(self, done: int) -> tuple[str | None, int]:
         if self.status.is_met(self.target):
@@ -367,8 +374,9 @@ def run_rounds(plan: RunPlan, runner, rule, progress: _Progress, after_round=())
     Round k's batches run on ``runner`` with the streams of :func:`montecarlo.rng.batch_states`
     (seed, b, k), and their sums are added to each batch's running sums in round order, so the
     same seed gives the same sums at any thread or worker count. After each whole round the rule
-    sees the sums (``observe``), then every ``after_round(k, sums, diag)`` hook runs; Ctrl-C and
-    the time limit are checked next (one place for every rule), then the rule decides.
+    sees the sums (``observe``), then every ``after_round(k, sums, diag)`` hook runs; Ctrl-C, a
+    cluster that lost its workers and the time limit are checked next (one place for every rule),
+    then the rule decides.
     """
     B = plan.batches
     shapes = plan.tallies.shapes()
@@ -396,6 +404,9 @@ def run_rounds(plan: RunPlan, runner, rule, progress: _Progress, after_round=())
                 hook(len(rounds) - 1, sums, diag)
             if intr.hit:
                 stopped_by = "interrupt"
+                break
+            if getattr(runner, "lost", None):  # a cluster left with no worker (montecarlo.distributed)
+                stopped_by = "workers_lost"
                 break
             if should_stop():  # a round cut short: the rule's stats still say where it got
                 stopped_by = "time_limit"
@@ -550,11 +561,15 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
         bar.close()
     n_done = int(done.diag[:, D_PHOTONS].sum())
     if n_done == 0:
+        if done.stopped_by == "workers_lost":
+            from .distributed import WorkersLost
+
+            raise WorkersLost(runner.lost)
         raise KeyboardInterrupt
 
     arrays = reduce_rounds(plan, done)
     stats = _stats(plan, runner, rule, done, arrays)
-    partial = done.stopped_by == "interrupt" or (target is None and n_done < plan.photons)
+    partial = done.stopped_by in ("interrupt", "workers_lost") or (target is None and n_done < plan.photons)
     res = Result(medium=plan.medium, theta_i=plan.theta_i, photons=n_done, photons_requested=plan.photons,
                  seed=plan.seed, tallies=plan.tallies, options=plan.options, partial=partial, arrays=arrays,
                  stats=stats, version=bssrdf_ref.__version__, kernel_hash=kernel_hash())

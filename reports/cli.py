@@ -8,10 +8,11 @@ the paper's six, :data:`reports.common.PAPER_MODELS`).
 
 from __future__ import annotations
 
+import math
 import sys
 
 import profiles
-from bssrdf_ref.cli import add_medium_arguments, medium_from_args, parse_names
+from bssrdf_ref.cli import add_medium_arguments, medium_from_args, parse_count, parse_names
 from bssrdf_ref.validation import check_theta_i
 
 from . import OUT_DIR, build_reports, family_of
@@ -65,6 +66,10 @@ def run_advise(args) -> int:
     """``bssrdf-ref advise``: the cheapest model within ``--tolerance`` for a scene or a medium."""
     if not 0 < args.tolerance < 1:
         raise ValueError(f"--tolerance must be a fraction in (0, 1), e.g. 0.05 for 5%; got {args.tolerance:g}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0; got {args.seed}")
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise ValueError(f"--time-limit must be a finite number of seconds > 0; got {args.time_limit:g}")
     models = _models(args)
     refs = ReferenceSet(profiles.DATA_DIR if args.data is None else args.data, progress=False)
     # reads the report's cached model totals, never writes them
@@ -92,8 +97,36 @@ def _add_models_option(p) -> None:
                         f"(default the paper's six: {','.join(PAPER_MODELS)})")
 
 
+def _add_plot_option(p) -> None:
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="draw the comparison in the style of the paper's panels: the reference with its ±2σ band "
+                        "(heavy-tailed bins hollow), the curve, and the per-bin relative error below")
+
+
+def _check_plot(args) -> None:
+    if args.plot is None:
+        return
+    from bssrdf_ref.cli import check_writable
+
+    if not str(args.plot).lower().endswith(".png"):
+        raise ValueError(f"--plot must name a .png file; got {args.plot!r}")
+    check_writable(args.plot, "--plot")
+
+
+def _write_plot(args, outcome) -> None:
+    if args.plot is None:
+        return
+    from .compare_plot import plot_comparison
+
+    print(f"  plot              {plot_comparison(outcome, args.plot)}")
+
+
 def add_commands(subparsers) -> None:
-    """Add ``report`` and ``advise`` to the ``bssrdf-ref`` subparsers."""
+    """Add ``report`` and ``advise`` to the ``bssrdf-ref`` subparsers, and ``--plot`` to ``compare``."""
+    if "compare" in subparsers.choices:
+        from profiles.cli import add_compare_output
+
+        add_compare_output(subparsers, "plot", _add_plot_option, _check_plot, _write_plot)
     sp = subparsers.add_parser("report", help="the figures and tables of 'make reports' into reports/out/",
                                epilog=_EXAMPLES["report"])
     sp.add_argument("--only", action="append", metavar="NAME",
@@ -101,7 +134,7 @@ def add_commands(subparsers) -> None:
     _add_models_option(sp)
     sp.add_argument("--fresh", action="store_true",
                     help="trace small fresh references (progress shown) instead of reading the stored ones")
-    sp.add_argument("--photons", type=int, metavar="N",
+    sp.add_argument("--photons", type=parse_count, metavar="N",
                     help="with --fresh: photons per scene (default a tenth of the scene's budget)")
     sp.add_argument("--data", metavar="DIR", help="directory of the stored references (default profiles/data)")
     sp.add_argument("--out", metavar="DIR", help="output directory (default reports/out)")
