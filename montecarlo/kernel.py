@@ -337,7 +337,8 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
 def trace_chunk(p, tg, wp, states, n_photons, diag, tot, mp, rad, strip, sec, nee, dirh, ctl):
     """Run the batches of one chunk in parallel; batch ``b`` writes only row ``b`` of each array.
 
-    ``wp`` is the window vector of :mod:`montecarlo.variance.windows`. ``states[b, :4]`` / ``states[b, 4:]`` are the transport and tally streams (advanced in place);
+    ``wp`` is the window vector of :mod:`montecarlo.variance.windows`. ``states[b, :4]`` /
+    ``states[b, 4:]`` are the transport and tally streams (advanced in place);
     ``ctl`` is the run control of :func:`trace_batch` (length 1 + number of batches).
     """
     for b in prange(states.shape[0]):

@@ -59,7 +59,8 @@ from .adjoint import AdjointWindows
 from .splitting import Splitting
 from .windows import WeightWindows, WindowGenerator, off_vector
 
-__all__ = ["TECHNIQUES", "Splitting", "AdjointWindows", "WeightWindows", "WindowGenerator", "configuration", "record", "prepare",
+__all__ = ["TECHNIQUES", "Splitting", "AdjointWindows", "WeightWindows", "WindowGenerator", "configuration", "record",
+           "prepare",
            "recorded", "parse", "kernel_modules", "mesh_types", "names", "off_vector"]
 
 #: the techniques by name: name -> module (its ``TECHNIQUE`` is the configuration class)

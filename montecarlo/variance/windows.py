@@ -17,7 +17,8 @@ so one window serves every incidence angle and index of the scene's medium.
   :func:`montecarlo.variance.hooks.collision_window`.
 
 The kernel vector (float64): ``[mesh kind, survival ratio, max split, max waiting copies, number
-of cells, max tracks per photon (0: no cap), MESH_SLOTS mesh parameters, lower bounds (cells), upper bounds (cells)]``; all zero
+of cells, max tracks per photon (0: no cap), MESH_SLOTS mesh parameters, lower bounds (cells),
+upper bounds (cells)]``; all zero
 (kind 0) when no window is used.
 """
 
@@ -33,7 +34,8 @@ from numba import njit
 from ..rng import uniform
 
 __all__ = ["WeightWindows", "WindowGenerator", "apply_window", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
-           "V_CELLS", "V_MAX_TRACKS", "MESH_TYPES", "register_mesh", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector", "MESH_KINDS"]
+           "V_CELLS", "V_MAX_TRACKS", "MESH_TYPES", "register_mesh", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector",
+           "MESH_KINDS"]
 
 # kernel vector layout
 V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS, V_MAX_TRACKS = range(6)

@@ -165,8 +165,8 @@ def test_splitting_defaults():
 def test_trace_rejects_a_bad_variance_option_in_one_line(extra, word, tmp_path, capsys):
     from bssrdf_ref.cli import main
 
-    code = main(["trace", "--sigma-s", "1", "--sigma-a", "0.1", "--photons", "6400", "--quiet", "--output", str(tmp_path / "r.npz"),
-                 *extra])
+    code = main(["trace", "--sigma-s", "1", "--sigma-a", "0.1", "--photons", "6400", "--quiet",
+                 "--output", str(tmp_path / "r.npz"), *extra])
     out, err = capsys.readouterr()
     assert code == 2 and len(err.strip().splitlines()) == 1 and word in err, err
     assert not (tmp_path / "r.npz").exists()
@@ -178,7 +178,7 @@ def test_trace_records_the_technique_asked_for(tmp_path, capsys):
 
     for flag, want in ((["--variance", "none"], None), (["--split"], "splitting"), ([], "splitting")):
         path = tmp_path / f"r{len(flag)}{want}.npz"
-        assert main(["trace", "--sigma-s", "1", "--sigma-a", "0.1", "--photons", "3200", "--batches", "32", "--grid", "-2.25:2.25:9",
-                     "--quiet", "--output", str(path), *flag]) == 0
+        assert main(["trace", "--sigma-s", "1", "--sigma-a", "0.1", "--photons", "3200", "--batches", "32",
+                     "--grid", "-2.25:2.25:9", "--quiet", "--output", str(path), *flag]) == 0
         rec = Result.load(path).options["variance"]
         assert (rec and rec["method"]) == want
