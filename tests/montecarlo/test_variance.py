@@ -72,9 +72,10 @@ def test_generator_methods_come_from_the_techniques():
 
 
 def test_apply_window_splits_conserving_weight_and_roulette_is_fair():
-    """A split conserves weight exactly; roulette conserves it in expectation. 20000 draws of
-    roulette at w / survival = 0.3: the survivors' mean weight is within 4.5 standard errors of
-    w (false-failure rate below 1e-5)."""
+    """A split conserves weight exactly; roulette conserves it in expectation. 100000 draws of
+    roulette at w / survival = 0.3: the mean weight after roulette is within 4.5 standard errors
+    (0.0015) of w (false-failure rate below 1e-5); a survival weight 5% too high is 10 standard
+    errors off."""
     rng = np.array([1, 2, 3, 4], dtype=np.uint64)
     n, w, bal = apply_window(10.0, 0.5, 2.0, 1.0, 64, 4096, rng)
     assert (n, w, bal) == (10, 1.0, 0.0)
@@ -83,7 +84,7 @@ def test_apply_window_splits_conserving_weight_and_roulette_is_fair():
     assert apply_window(1.0, 0.5, 2.0, 1.0, 64, 4096, rng) == (1, 1.0, 0.0)  # inside the window
     w0 = 0.3
     kept = []
-    for _ in range(20000):
+    for _ in range(100_000):
         n, w, bal = apply_window(w0, 0.5, 2.0, 1.0, 64, 4096, rng)
         assert (n, w, bal) in ((1, 1.0, -(1.0 - w0)), (0, 0.0, w0))
         kept.append(w)
