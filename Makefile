@@ -6,9 +6,10 @@ STAMP  := $(VENV)/.installed-stamp
 
 .PHONY: test test-all reports references bench clean
 
-$(STAMP): pyproject.toml
+# constraints.txt: the dependency versions the stored references and docs were made with
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,dask]'
+	$(PY) -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test,dask]'
 	touch $(STAMP)
 
 ## make test: the default test run (a few minutes on 2 cores; long runs are marked slow)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from bssrdf_ref.cli import EXIT_BAD_INPUT
+from bssrdf_ref.numtext import signed
 from bssrdf_ref.models import get_model
 
 from .catalogue import scene, scenes
@@ -51,7 +52,7 @@ def _describe(ref) -> str:
 def _compare_model(name: str, ref) -> int:
     model = get_model(name)
     c = compare_model(model, ref)
-    total = "n/a" if c.total_rel_error is None else f"{100 * c.total_rel_error:+.2f}%"
+    total = "n/a" if c.total_rel_error is None else f"{signed(100 * c.total_rel_error, 2)}%"
     print(f"model {model.name} on scene {ref.scene.name} ({_describe(ref)})")
     _print_metrics(c)
     ref_total, ref_err = ref.result.total(reference_order(model))

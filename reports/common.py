@@ -23,6 +23,7 @@ import numpy as np
 
 import profiles
 from bssrdf_ref.models import get_model, is_plugin
+from bssrdf_ref.numtext import signed as signed_text
 
 __all__ = ["PAPER_MODELS", "MODEL_STYLE", "REFERENCE_STYLE", "ReferenceSet", "Evaluator", "Evaluation", "Health",
            "Figure", "save_figure", "scene_params", "fmt_pct", "OUT_DIR", "check_models", "model_style", "short_label"]
@@ -83,7 +84,7 @@ def fmt_pct(v, digits: int = 1, signed: bool = False) -> str:
     """``v`` (a fraction) as a percentage, or ``n/a`` for None/NaN."""
     if v is None or not np.isfinite(v):
         return "n/a"
-    return f"{100 * v:{'+' if signed else ''}.{digits}f}%"
+    return f"{signed_text(100 * v, digits) if signed else f'{100 * v:.{digits}f}'}%"
 
 
 def scene_params(sc) -> dict:

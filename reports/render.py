@@ -50,6 +50,8 @@ from bssrdf_ref.render.efficiency import efficiency  # noqa: E402
 from bssrdf_ref.render.image import auto_exposure, luminance, tone_map  # noqa: E402
 from profiles.disk_images import MATERIALS, STUDY, DiskStudy, load_disk_image, trace_disk_reference  # noqa: E402
 
+from bssrdf_ref.numtext import signed as signed_text  # noqa: E402
+
 from .common import Figure, _code_hash, _plugin_hash, fmt_pct, save_figure, short_label  # noqa: E402
 from .isolated import run_isolated  # noqa: E402
 
@@ -515,8 +517,8 @@ def _numbers_markdown(unb: list, eff: dict, errs: dict, cfg: Config) -> str:
          "power (a) | total × πR² | left the frame | pairs/s |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in unb:
         z = r["z"]
-        L.append(f"| {r['model']} | {r['light']} | {'on' if r['rejection_control'] else 'off'} | {z['sum']:+.2f} | "
-                 f"{z['centre']:+.2f} | {z['rim']:+.2f} | {z['outside']:+.2f} | {r['largest_frame']:.2f} | "
+        L.append(f"| {r['model']} | {r['light']} | {'on' if r['rejection_control'] else 'off'} | {signed_text(z['sum'], 2)} | "
+                 f"{signed_text(z['centre'], 2)} | {signed_text(z['rim'], 2)} | {signed_text(z['outside'], 2)} | {r['largest_frame']:.2f} | "
                  f"{100 * r['acceptance']:.1f}% | "
                  f"{r['power_estimator']:.5f} | {r['power_quadrature']:.5f} | {r['power_expected']:.5f} | "
                  f"{fmt_pct(r['left_frame'])} | {r['pairs_per_second']:.3g} |")
@@ -544,7 +546,7 @@ def _numbers_html(unb: list, eff: dict) -> str:
     import html
 
     rows = "".join(f"<tr><td>{html.escape(short_label(r['model']))}</td><td>{html.escape(r['light'])}</td>"
-                   f"<td>{'on' if r['rejection_control'] else 'off'}</td><td>{r['z']['sum']:+.2f}</td>"
+                   f"<td>{'on' if r['rejection_control'] else 'off'}</td><td>{signed_text(r['z']['sum'], 2)}</td>"
                    f"<td>{max(abs(v) for v in r['z'].values()):.2f}</td><td>{fmt_pct(r['left_frame'])}</td></tr>"
                    for r in unb)
     return ("<p><b>Unbiased:</b> the estimator's mean over frames against the quadrature image (z of the image sum; "

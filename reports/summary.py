@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import profiles
+from bssrdf_ref.numtext import signed as signed_text
 
 from .common import PAPER_MODELS, fmt_pct, short_label
 
@@ -280,7 +281,7 @@ def _markdown(scene_rows, model_rows, costs, notes) -> str:
             note.append(f"{r['nan']} non-finite")
         if r["out_of_domain"]:
             note.append("out of domain: " + r["out_of_domain"])
-        tot = "n/a" if r["total_rel_error"] is None else f"{100 * r['total_rel_error']:+.1f}"
+        tot = "n/a" if r["total_rel_error"] is None else f"{signed_text(100 * r['total_rel_error'], 1)}"
         ms = "n/a" if r["ms_per_profile"] is None else f"{r['ms_per_profile']:.3f}"
         L.append("| " + " | ".join([r["scene"], r["model"], _pct_cell(r["max_rel_error"]),
                                     _pct_cell(r["rms_rel_error"]), tot, ms, str(r["bins"] or ""),
@@ -330,7 +331,7 @@ def _html(scene_rows, model_rows, costs, notes) -> str:
             note.append(f"{r['nan']} non-finite")
         if r["out_of_domain"]:
             note.append("out of domain: " + r["out_of_domain"])
-        tot = "n/a" if r["total_rel_error"] is None else f"{100 * r['total_rel_error']:+.1f}"
+        tot = "n/a" if r["total_rel_error"] is None else f"{signed_text(100 * r['total_rel_error'], 1)}"
         ms = "n/a" if r["ms_per_profile"] is None else f"{r['ms_per_profile']:.3f}"
         H.append(f"<tr><td>{e(r['scene'])}</td><td>{e(r['model'])}</td><td>{_pct_cell(r['max_rel_error'])}</td>"
                  f"<td style='background:{_colour(r['rms_rel_error'])}'>{_pct_cell(r['rms_rel_error'])}</td>"

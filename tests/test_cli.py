@@ -13,6 +13,7 @@ from bssrdf_ref import Medium
 from bssrdf_ref.cli import main, parse_range
 from bssrdf_ref.integrate import plane_integral
 from bssrdf_ref.models import get_model, model_names
+from bssrdf_ref.numtext import signed
 
 MEDIUM = ["--sigma-s", "1", "--sigma-a", "0.01"]
 
@@ -128,7 +129,7 @@ def test_compare_prints_the_metrics_of_profiles_compare(capsys):
     assert code == 0
     c = profiles.compare_model(get_model("quantized-diffusion"), profiles.load("paper-sa0p01-t0-eta1"))
     assert f"RMS rel. error    {100 * c.rms_rel_error:.2f}%" in out
-    assert f"({100 * c.total_rel_error:+.2f}%)" in out
+    assert f"({signed(100 * c.total_rel_error, 2)}%)" in out
     code, out, err = run(["compare", "burley", "--scene", "nope"], capsys)
     assert code == 2 and "scene" in err
 

@@ -15,6 +15,7 @@ import pytest
 from bssrdf_ref import Medium
 from bssrdf_ref.exact_errors import compare_with_exact, compare_with_reference
 from bssrdf_ref.models import DomainWarning
+from bssrdf_ref.numtext import text_differences
 
 CONVERGING = ["standard-dipole", "better-dipole", "quantized-diffusion"]
 ALPHAS = [0.9, 0.99, 0.999]
@@ -88,7 +89,9 @@ def test_burley_angle_dependence_is_only_the_entry_transmittance():
 
 def test_docs_page_is_current():
     """docs/exact-totals.md is what docs/make_exact_totals.py renders now (the generator is the
-    page's single source): after a model or reference change, rerun the generator."""
+    page's single source): after a model or reference change, rerun the generator. The words must
+    match exactly and every number within one unit in its last printed digit, so that round-off
+    on another machine or with other library versions (a last digit, the sign of a zero) passes."""
     pytest.importorskip("iadpython")
     spec = importlib.util.spec_from_file_location("make_exact_totals", DOCS / "make_exact_totals.py")
     generator = importlib.util.module_from_spec(spec)
@@ -96,5 +99,16 @@ def test_docs_page_is_current():
     with warnings.catch_warnings():  # Burley outside its fitted albedo range (ketchup, spectralon)
         warnings.simplefilter("ignore", DomainWarning)
         page = generator.render()
-    stale = "docs/exact-totals.md is stale: run python docs/make_exact_totals.py"
-    assert page == (DOCS / "exact-totals.md").read_text(), stale
+    diffs = text_differences(page, (DOCS / "exact-totals.md").read_text(encoding="utf-8"))
+    assert not diffs, f"docs/exact-totals.md is stale (run python docs/make_exact_totals.py): {'; '.join(diffs)}"
+
+
+def test_the_page_check_sees_a_changed_number_and_not_round_off():
+    """The check above fails for a number changed by two units in its last digit or a changed
+    word, and passes a flipped sign of zero and one unit of round-off."""
+    row = "| standard-dipole | multiple | 0.5 | 0 | 0.31234 | 0.30000 | 0.20000 | 0.00% | +4.12% |"
+    assert text_differences(row, row.replace("0.00%", "-0.00%").replace("0.31234", "0.31235")) == []
+    assert text_differences(row, row.replace("0.31234", "0.31236"))
+    assert text_differences(row, row.replace("+4.12%", "+4.14%"))
+    assert text_differences(row, row.replace("multiple", "single"))
+    assert text_differences(row, row + "\n| extra | row |")
