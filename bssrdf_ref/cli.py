@@ -4,13 +4,15 @@ share, the model subcommands, and the entry point that assembles them all.
 Assembly: :func:`build_parser` adds this package's subcommands (``models``, ``profile``,
 ``total``), then calls every entry point of the group :data:`COMMANDS_GROUP`
 (``bssrdf_ref.commands``), sorted by name, with the subparsers action; each adds its own
-package's subcommands (``montecarlo``: ``trace`` and ``profile mc``; ``profiles``: ``scenes``,
-``compare``; ``reports``: ``report``, ``advise``). This module imports none of them, so imports
-run one way, from the models up to the command line. A new subcommand is one entry point in
-``pyproject.toml``::
+package's subcommands (``bssrdf_ref``: ``render``, :mod:`bssrdf_ref.render.cli`; ``montecarlo``:
+``trace``, ``profile mc`` and ``render mc``; ``profiles``: ``scenes``, ``compare``; ``reports``:
+``report``, ``advise``). This module imports none of them, so imports run one way, from the
+models up to the command line. A provider imports only what registering its options needs; its
+handlers import the rest (numba, scipy.stats, colour, matplotlib, dask) when they run. A new
+subcommand is one entry point in ``pyproject.toml``::
 
     [project.entry-points."bssrdf_ref.commands"]
-    render = "reports.render:add_render_parser"     # a function add_render_parser(subparsers)
+    montecarlo = "montecarlo.cli:add_commands"     # a function add_commands(subparsers)
 
 A provider that fails to load or to add its subcommands is left out with one warning line.
 
@@ -161,10 +163,11 @@ def format_profile(fmt: str, model: str, medium: Medium, theta_i: float, x, y, r
 
 # ---- the model subcommands -------------------------------------------------------------------
 def _cmd_models(args) -> int:
-    from .models import get_model, is_plugin, model_names
+    from .models import is_plugin, model_names
+    from .models.cards import model_card
 
     for name in model_names():
-        m = get_model(name)
+        m = model_card(name)
         kind = "directional" if m.directional else "radial"
         total = "closed-form total" if m.has_total else "no closed-form total"
         print(f"{name:24s} {kind:11s} orders={m.orders:8s} {total:22s} {m.reference}"

@@ -32,7 +32,6 @@ from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
-from scipy import integrate
 
 from .validation import require_finite
 
@@ -129,6 +128,8 @@ def entry_transmittance(theta_i_deg: float, eta: float) -> float:
 
 @lru_cache(maxsize=4096)
 def _moment_quad(i: int, eta: float) -> float:
+    from scipy import integrate  # here, not at module level: the CLI's models load without scipy
+
     f = lambda mu: float(fresnel_reflectance(mu, 1.0 / eta)) * mu**i  # noqa: E731
     if eta > 1.0:
         mu_c = math.sqrt(1.0 - 1.0 / (eta * eta))  # below mu_c light inside is totally reflected

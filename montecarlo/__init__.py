@@ -20,10 +20,19 @@ Examples
 (16, True)
 """
 
-from .precision import Target
-from .result import Result
-from .simulate import DEFAULTS, CutoffWarning, Splitting, simulate
-from .tallies import DirectionHist, Map2D, PlaneNEE, PlaneSector, PlaneStrip, Radial, TallySpec, UniformGrid
+from bssrdf_ref.lazy import lazy_exports
+
+#: each public name and the submodule it lives in; imported on first use (PEP 562), so that
+#: ``import montecarlo.cli`` or ``montecarlo.result`` does not load numba, the kernels or scipy
+_HOMES = {
+    "Target": "precision", "Result": "result",
+    "DEFAULTS": "simulate", "CutoffWarning": "simulate", "Splitting": "simulate", "simulate": "simulate",
+    **{n: "tallies" for n in ("DirectionHist", "Map2D", "PlaneNEE", "PlaneSector", "PlaneStrip", "Radial", "TallySpec",
+                              "UniformGrid")},
+}
 
 __all__ = ["simulate", "Target", "Result", "TallySpec", "Map2D", "Radial", "PlaneStrip", "PlaneSector", "PlaneNEE",
            "DirectionHist", "UniformGrid", "Splitting", "CutoffWarning", "DEFAULTS"]
+
+
+lazy_exports(__name__, _HOMES)

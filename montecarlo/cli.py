@@ -23,8 +23,9 @@ import numpy as np
 from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_source, allow_negative_ranges,
                             medium_from_args, write_output)
 from bssrdf_ref.cli import parse_range as parse_points
+from bssrdf_ref.render.cli import RenderSource, add_render_source
 
-__all__ = ["add_commands", "add_trace_parser", "add_trace_arguments", "run_trace", "add_profile_mc_options",
+__all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace", "add_profile_mc_options",
            "run_profile_mc", "parse_range", "allow_negative_ranges"]
 
 TRACE_EXAMPLE = """example:
@@ -35,11 +36,25 @@ TRACE_EXAMPLE = """example:
 
 
 def add_commands(subparsers) -> None:
-    """Add ``trace`` and ``profile mc`` to the ``bssrdf-ref`` subparsers (after ``profile``)."""
+    """Add ``trace``, ``profile mc`` and ``render mc`` to the ``bssrdf-ref`` subparsers (after
+    ``profile`` and ``render``)."""
     add_trace_parser(subparsers)
     add_profile_source(subparsers, "mc", "a stored photon-tracer run's plane-of-incidence profile with rd_stderr "
                        "(--x: the stored bin of each point; default the bin centres)", add_profile_mc_options,
                        run_profile_mc)
+    add_render_source(subparsers, "mc", RenderSource(render_mc, method="tracer", samples=200_000, frames=1,
+                                                     min_samples=32))
+
+
+def render_mc(medium, light, frame, samples: int, frames: int, seed: int) -> dict:
+    """``bssrdf-ref render mc``: the tracer's image of the lit disk (:func:`montecarlo.disk_source.trace_disk_image`,
+    ``samples`` photons per frame)."""
+    from .disk_source import trace_disk_image
+
+    d = trace_disk_image(medium, light, frame, samples, seed=seed, frames=frames, progress=True)
+    return {"image": d.image, "seconds": d.seconds, "expected_power": d.total * light.power,
+            "extra": {"tracer_total": [d.total, d.total_stderr], "photons_per_frame": d.photons,
+                      "oversample": d.oversample, "frame_seeds": d.seeds}}
 
 
 def parse_range(text: str, name: str = "--x") -> tuple[float, float, int]:

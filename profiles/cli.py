@@ -10,12 +10,9 @@ import numpy as np
 
 from bssrdf_ref.cli import EXIT_BAD_INPUT
 from bssrdf_ref.numtext import signed
-from bssrdf_ref.models import get_model
 
-from .catalogue import scene, scenes
-from .compare import compare_model, reference_order
-from .curves import compare_curve, read_curve_csv
-from .store import load, stored
+# the catalogue, the store and the comparisons (the tracer's tallies, scipy) are imported by the
+# handlers, so that registering these subcommands costs nothing
 
 __all__ = ["add_commands", "run_scenes", "run_compare"]
 
@@ -32,6 +29,9 @@ _EXAMPLES = {
 
 def run_scenes(args) -> int:
     """``bssrdf-ref scenes``: one line per catalogue scene, and whether its reference is stored."""
+    from .catalogue import scenes
+    from .store import stored
+
     have = set(stored())
     for sc in scenes().values():
         print(f"{sc.describe()}  {'stored' if sc.name in have else 'missing'}")
@@ -50,6 +50,10 @@ def _describe(ref) -> str:
 
 
 def _compare_model(name: str, ref) -> int:
+    from bssrdf_ref.models import get_model
+
+    from .compare import compare_model, reference_order
+
     model = get_model(name)
     c = compare_model(model, ref)
     total = "n/a" if c.total_rel_error is None else f"{signed(100 * c.total_rel_error, 2)}%"
@@ -63,6 +67,8 @@ def _compare_model(name: str, ref) -> int:
 
 
 def _compare_csv(path: str, ref) -> int:
+    from .curves import compare_curve, read_curve_csv
+
     curve = read_curve_csv(path)
     c, z = compare_curve(curve, ref)
     lines = len(curve.ys)
@@ -92,6 +98,9 @@ def run_compare(args) -> int:
     """``bssrdf-ref compare``: a model's (or a CSV curve's) errors against a scene's stored reference."""
     if (args.model is None) == (args.csv is None):
         raise ValueError("compare needs either MODEL or --csv FILE (not both)")
+    from .catalogue import scene
+    from .store import load
+
     sc = scene(args.scene)
     ref = load(sc.name)
     if args.csv is not None:

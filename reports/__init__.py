@@ -24,13 +24,9 @@ Examples
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import time  # noqa: E402
-import traceback  # noqa: E402
-from pathlib import Path  # noqa: E402
+import time
+import traceback
+from pathlib import Path
 
 __all__ = ["FAMILIES", "build_reports", "family_of", "OUT_DIR"]
 

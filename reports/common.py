@@ -110,9 +110,9 @@ class ReferenceSet:
         Only these scenes; every other scene counts as missing (for quick partial reports and tests).
     """
 
-    def __init__(self, data_dir=profiles.DATA_DIR, fresh: bool = False, fresh_photons: int | None = None,
+    def __init__(self, data_dir=None, fresh: bool = False, fresh_photons: int | None = None,
                  progress: bool = True, log=print, scenes=None):
-        self.data_dir = Path(data_dir)
+        self.data_dir = Path(profiles.DATA_DIR if data_dir is None else data_dir)
         self.fresh = fresh
         self.fresh_photons = fresh_photons
         self.progress = progress

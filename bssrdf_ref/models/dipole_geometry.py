@@ -20,12 +20,9 @@ The standard dipole of Jensen et al. 2001 (eq. 4) is the flux term alone (C_phi 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import float64, njit, vectorize
 
-__all__ = ["point_source_fluence", "dipole_fluence", "dipole_flux", "dipole_exitance", "exitance_at"]
+__all__ = ["point_source_fluence", "dipole_fluence", "dipole_flux", "dipole_exitance"]
 
 _INV_4PI = 1.0 / (4.0 * np.pi)
 
@@ -36,27 +33,21 @@ def point_source_fluence(d, sigma_tr, D):
     return np.exp(-sigma_tr * d) * _INV_4PI / (D * d)
 
 
-@njit(cache=True)
-def exitance_at(rho2, z_real, z_virtual, sigma_tr, D, c_phi, c_e):
-    """C_phi phi + C_E D(-dphi/dz) at squared lateral distance ``rho2``: the one scalar formula
-    behind every function here, callable from numba kernels (photon beam diffusion)."""
-    d_r = math.sqrt(rho2 + z_real * z_real)
-    d_v = math.sqrt(rho2 + z_virtual * z_virtual)
-    e_r = math.exp(-sigma_tr * d_r) / d_r
-    e_v = math.exp(-sigma_tr * d_v) / d_v
+def _exitance(rho2, z_real, z_virtual, sigma_tr, D, c_phi, c_e):
+    """C_phi phi + C_E D(-dphi/dz) at squared lateral distances ``rho2``: the one formula behind
+    every function here, vectorized numpy (no numba: the models load at once)."""
+    d_r = np.sqrt(rho2 + z_real * z_real)
+    d_v = np.sqrt(rho2 + z_virtual * z_virtual)
+    e_r = np.exp(-sigma_tr * d_r) / d_r
+    e_v = np.exp(-sigma_tr * d_v) / d_v
     out = 0.0
     if c_phi != 0.0:
-        out += c_phi * (e_r - e_v) * (_INV_4PI / D)
+        out = out + c_phi * (_INV_4PI / D) * (e_r - e_v)
     if c_e != 0.0:
         # z (1 + sigma_tr d) e^{-sigma_tr d} / d^3, with products (d**3 goes through pow: slow)
-        out += c_e * (z_real * (1.0 + sigma_tr * d_r) * e_r / (d_r * d_r)
-                      + z_virtual * (1.0 + sigma_tr * d_v) * e_v / (d_v * d_v)) * _INV_4PI
-    return out
-
-
-@vectorize([float64(float64, float64, float64, float64, float64, float64, float64)], cache=True)
-def _exitance_ufunc(rho2, z_real, z_virtual, sigma_tr, D, c_phi, c_e):
-    return exitance_at(rho2, z_real, z_virtual, sigma_tr, D, c_phi, c_e)
+        out = out + c_e * _INV_4PI * (z_real * (1.0 + sigma_tr * d_r) * e_r / (d_r * d_r)
+                                      + z_virtual * (1.0 + sigma_tr * d_v) * e_v / (d_v * d_v))
+    return out + np.zeros_like(d_r)
 
 
 def _rho2(r):
@@ -66,14 +57,14 @@ def _rho2(r):
 
 def dipole_fluence(r, z_real, z_virtual, sigma_tr, D):
     """Fluence at the surface, phi(d_r) - phi(d_v), of the source-image pair."""
-    return _exitance_ufunc(_rho2(r), z_real, z_virtual, sigma_tr, D, 1.0, 0.0)
+    return _exitance(_rho2(r), z_real, z_virtual, sigma_tr, D, 1.0, 0.0)
 
 
 def dipole_flux(r, z_real, z_virtual, sigma_tr):
     """Outward normal flux -D dphi/dz at the surface of the source-image pair (Jensen 2001 eq. 4 / alpha')."""
-    return _exitance_ufunc(_rho2(r), z_real, z_virtual, sigma_tr, 1.0, 0.0, 1.0)
+    return _exitance(_rho2(r), z_real, z_virtual, sigma_tr, 1.0, 0.0, 1.0)
 
 
 def dipole_exitance(r, z_real, z_virtual, sigma_tr, D, c_phi, c_e):
     """Exitance C_phi phi + C_E D (-dphi/dz) at the surface, for unit source power."""
-    return _exitance_ufunc(_rho2(r), z_real, z_virtual, sigma_tr, D, c_phi, c_e)
+    return _exitance(_rho2(r), z_real, z_virtual, sigma_tr, D, c_phi, c_e)

@@ -11,9 +11,15 @@ Examples
 (4, 4)
 """
 
-from .estimator import Progressive, Render, render
-from .quadrature import exitance, exitance_image, expected_power, light_total
-from .scene import Frame, Light, parse_light
+from ..lazy import lazy_exports
+
+#: each public name and its submodule, imported on first use: the estimator's numba kernels load
+#: only when a render runs (``bssrdf_ref.render.cli`` registers the command without them)
+_HOMES = {"Progressive": "estimator", "Render": "estimator", "render": "estimator",
+          **{n: "quadrature" for n in ("exitance", "exitance_image", "expected_power", "light_total")},
+          **{n: "scene" for n in ("Frame", "Light", "parse_light")}}
 
 __all__ = ["Light", "Frame", "parse_light", "exitance", "exitance_image", "light_total", "expected_power",
            "Progressive", "Render", "render"]
+
+lazy_exports(__name__, _HOMES)

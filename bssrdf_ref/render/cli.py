@@ -1,10 +1,14 @@
 """``bssrdf-ref render``: the exitance image of the half-space under a lit disk (issue 9).
 
-It renders a model by the slides' estimator or by quadrature (:mod:`bssrdf_ref.render`) or the
-photon tracer's image (:mod:`montecarlo.disk_source`), so it sits on the top floor; its entry
-point in the group ``bssrdf_ref.commands`` is :func:`add_render_parser`. The handler
-:func:`run_render` takes the parsed namespace and returns the exit code (bad input raises
-``ValueError``, which the entry point prints on one line with exit code 2).
+A model is rendered by the slides' estimator or by quadrature (:mod:`bssrdf_ref.render`); another
+package adds its own image source through :func:`add_render_source`, as the tracer adds ``mc``
+(:mod:`montecarlo.disk_source`, the pencil beam's 2D map convolved with the disk), the way
+``profile mc`` is added. :func:`add_render_parser` is this package's entry point in the group
+``bssrdf_ref.commands`` (named ``bssrdf_ref``, so that it runs before the other packages'
+providers, which may add sources). The handler :func:`run_render` takes the parsed namespace and
+returns the exit code (bad input raises ``ValueError``, which the entry point prints on one line
+with exit code 2). Registering the command imports nothing heavy: the estimator (numba), the
+quadrature and the image writer (colour, matplotlib) load when a render runs.
 
 Outputs, beside each other: the tone-mapped PNG (``--output``), the raw array ``<stem>.npy``
 (P x P, or P x P x 3 for a material's RGB channels; indexed [iy, ix(, channel)]) and the JSON
@@ -19,19 +23,16 @@ import copy
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-import bssrdf_ref
-from bssrdf_ref.cli import add_medium_arguments, medium_from_args
-from bssrdf_ref.materials import CHANNELS
-from bssrdf_ref.models import get_model
-from bssrdf_ref.render import Frame, exitance_image, expected_power, parse_light, render
-from bssrdf_ref.render.image import auto_exposure, write_png
-from montecarlo.disk_source import trace_disk_image
+from .. import __version__
+from ..cli import add_medium_arguments, medium_from_args
+from ..materials import CHANNELS
 
-__all__ = ["add_render_parser", "run_render", "RENDER_EXAMPLE"]
+__all__ = ["add_render_parser", "add_render_source", "RenderSource", "run_render", "RENDER_EXAMPLE"]
 
 RENDER_EXAMPLE = """examples:
   bssrdf-ref render directional-dipole --material marble --light disk:1 --theta-i 45 --extent 3 \\
@@ -44,7 +45,32 @@ beam's 2D map convolved with the disk). --samples is N samples of transmitted li
 estimator (default 256) and photons per frame for mc (default 200000). --extent defaults to 2R.
 """
 
-_DEFAULTS = {"samples": 256, "frames": 16, "mc_samples": 200_000, "mc_frames": 1}
+_DEFAULTS = {"samples": 256, "frames": 16}
+
+
+@dataclass(frozen=True)
+class RenderSource:
+    """An image source other than a model (``render NAME``): ``run(medium, light, frame, samples,
+    frames, seed)`` returns {"image", "seconds", "expected_power", "extra"}; ``method`` is what
+    the sidecar records; ``samples``, ``frames`` its defaults and ``min_samples`` the least
+    ``--samples`` it takes."""
+
+    run: object
+    method: str
+    samples: int
+    frames: int
+    min_samples: int = 1
+
+
+def add_render_source(subparsers, name: str, source: RenderSource) -> None:
+    """Make ``bssrdf-ref render NAME`` call ``source.run`` instead of rendering a model. Nothing
+    happens when ``render`` is not registered (its provider failed to load)."""
+    p = subparsers.choices.get("render")
+    if p is None:
+        return
+    sources = dict(p.get_default("render_sources") or {})
+    sources[name] = source
+    p.set_defaults(render_sources=sources)
 
 
 def add_render_parser(subparsers) -> argparse.ArgumentParser:
@@ -55,7 +81,8 @@ def add_render_parser(subparsers) -> argparse.ArgumentParser:
                     "power 1 per unit area inside it): a model by the slides' Monte Carlo estimator (rejection "
                     "control, progressive frames) or by quadrature, or the photon tracer ('mc').",
         epilog=RENDER_EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("model", metavar="MODEL|mc", help="a registered model name, or 'mc' for the photon tracer")
+    p.add_argument("model", metavar="MODEL|mc", help="a registered model name, or 'mc' for the photon tracer "
+                   "(an image source another package adds)")
     add_medium_arguments(p)
     p.add_argument("--light", required=True, metavar="disk:R|sky[:R]",
                    help="collimated disk of radius R > 0, or a uniform sky over a disk (sky alone: R = extent)")
@@ -77,7 +104,7 @@ def add_render_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _media(args) -> list[tuple[str | None, bssrdf_ref.Medium]]:
+def _media(args) -> list[tuple[str | None, object]]:
     """(channel, medium) pairs: the three channels of a material given without --channel."""
     if args.material is not None and args.channel is None:
         out = []
@@ -97,35 +124,37 @@ def _check_count(name: str, value, lo: int) -> int:
 
 def _plan(args) -> dict:
     """Validate the options and fill in the defaults."""
-    mc = args.model.strip().lower() == "mc"
+    from .scene import Frame, parse_light
+
+    source = (getattr(args, "render_sources", None) or {}).get(args.model.strip().lower())
+    mc = source is not None
     if args.extent is not None and not args.extent > 0:
         raise ValueError(f"--extent W must be > 0 (the frame's half-width); got {args.extent:g}")
     light = parse_light(args.light, 0.0 if args.theta_i is None else args.theta_i, default_radius=args.extent)
     frame = Frame(args.extent if args.extent is not None else 2.0 * light.radius, _check_count("--pixels P", args.pixels, 1))
     method = args.method or ("estimator" if not mc else None)
     if mc and args.method is not None:
-        raise ValueError("--method applies to a MODEL; 'mc' is the photon tracer's image")
+        raise ValueError(f"--method applies to a MODEL; {args.model!r} is its own image source")
     if mc and args.rejection_control is not None:
-        raise ValueError("--rejection-control applies to the estimator, not to 'mc'")
+        raise ValueError(f"--rejection-control applies to the estimator, not to {args.model!r}")
     if method == "quadrature" and any(v is not None for v in (args.samples, args.frames, args.rejection_control)):
         raise ValueError("--samples, --frames and --rejection-control apply to --method estimator, not quadrature")
-    samples = args.samples if args.samples is not None else _DEFAULTS["mc_samples" if mc else "samples"]
-    frames = args.frames if args.frames is not None else _DEFAULTS["mc_frames" if mc else "frames"]
+    samples = args.samples if args.samples is not None else (source.samples if mc else _DEFAULTS["samples"])
+    frames = args.frames if args.frames is not None else (source.frames if mc else _DEFAULTS["frames"])
     if args.seed < 0:
         raise ValueError(f"--seed must be an integer >= 0; got {args.seed}")
-    return {"mc": mc, "light": light, "frame": frame, "method": "tracer" if mc else method,
-            "samples": _check_count("--samples N", samples, 32 if mc else 1), "frames": _check_count("--frames K", frames, 1),
-            "rejection_control": args.rejection_control != "off"}
+    return {"mc": mc, "source": source, "light": light, "frame": frame, "method": source.method if mc else method,
+            "samples": _check_count("--samples N", samples, source.min_samples if mc else 1),
+            "frames": _check_count("--frames K", frames, 1), "rejection_control": args.rejection_control != "off"}
 
 
-def _render_one(model, medium, plan, seed, label) -> dict:
+def _render_one(model, medium, plan, seed) -> dict:
+    from . import exitance_image, expected_power, render
+
     light, frame = plan["light"], plan["frame"]
     t0 = time.perf_counter()
     if plan["mc"]:
-        d = trace_disk_image(medium, light, frame, plan["samples"], seed=seed, frames=plan["frames"], progress=True)
-        return {"image": d.image, "seconds": d.seconds, "expected_power": d.total * light.power,
-                "extra": {"tracer_total": [d.total, d.total_stderr], "photons_per_frame": d.photons,
-                          "oversample": d.oversample, "frame_seeds": d.seeds}}
+        return plan["source"].run(medium, light, frame, plan["samples"], plan["frames"], seed)
     if plan["method"] == "quadrature":
         img = exitance_image(model, medium, light, frame)
         return {"image": img, "seconds": time.perf_counter() - t0,
@@ -145,11 +174,14 @@ def _outputs(png: str) -> tuple[Path, Path, Path]:
 
 def run_render(args) -> int:
     """Handler of ``bssrdf-ref render``."""
+    from ..models import get_model
+    from .image import auto_exposure, write_png
+
     plan = _plan(args)
     png, npy, js = _outputs(args.output)
     media = _media(args)
     model = None if plan["mc"] else get_model(args.model)
-    runs = [_render_one(model, md, plan, args.seed, ch) for ch, md in media]
+    runs = [_render_one(model, md, plan, args.seed) for _, md in media]
     image = runs[0]["image"] if len(runs) == 1 else np.stack([r["image"] for r in runs], axis=-1)
     frame, light = plan["frame"], plan["light"]
     power = [float(r["image"].sum() * frame.pixel_area) for r in runs]
@@ -159,7 +191,7 @@ def run_render(args) -> int:
     np.save(npy, image)
     write_png(png, image, exposure)
     doc = {
-        "command": "render", "model": "mc" if plan["mc"] else model.name, "method": plan["method"],
+        "command": "render", "model": args.model.strip().lower() if plan["mc"] else model.name, "method": plan["method"],
         "media": [md.as_dict() for _, md in media], "channels": [ch for ch, _ in media],
         "material": args.material, "light": light.as_dict(), "frame": frame.as_dict(),
         "samples": None if plan["method"] == "quadrature" else plan["samples"],
@@ -174,7 +206,7 @@ def run_render(args) -> int:
                   "note": "image = sum of M times the pixel area; expected = total diffuse reflectance x pi R^2"},
         "seconds": [r["seconds"] for r in runs], "runs": [r["extra"] for r in runs],
         "png": {"file": png.name, "exposure": exposure, "tone_map": "Reinhard c/(1+c), sRGB; max luminance -> 4"},
-        "version": bssrdf_ref.__version__,
+        "version": __version__,
     }
     js.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     leak = ", ".join(f"{100 * v:.2f}%" for v in doc["power"]["left_the_frame"] if v is not None)
