@@ -46,9 +46,8 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import stats
 
-__all__ = ["Target", "batch_means", "heavy_tail", "grubbs_critical", "HEAVY_TAIL_ALPHA", "bin_distances",
+__all__ = ["Target", "batch_means", "heavy_tail", "grubbs_critical", "student_t_isf", "HEAVY_TAIL_ALPHA", "bin_distances",
            "target_status", "TargetStatus", "next_round",
            "target_tallies"]
 
@@ -90,6 +89,44 @@ def batch_means(sums: np.ndarray, n_b: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return m, np.sqrt(var)
 
 
+def _t_two_sided_inside(t: float, df: int) -> float:
+    """P(|T| < t) for Student's t with an integer ``df`` >= 1 degrees of freedom, by the finite
+    series in θ = atan(t/√df) (Abramowitz & Stegun 26.7.3-4)."""
+    theta = math.atan(t / math.sqrt(df))
+    c2, s = math.cos(theta) ** 2, math.sin(theta)
+    if df % 2 == 0:  # sinθ (1 + c²/2 + 1·3/(2·4) c⁴ + ... up to c^(df-2))
+        term, acc = 1.0, 1.0
+        for k in range(1, df // 2):
+            term *= c2 * (2 * k - 1) / (2 * k)
+            acc += term
+        return s * acc
+    acc = theta  # (2/π)(θ + sinθ cosθ (1 + 2/3 c² + 2·4/(3·5) c⁴ + ... up to c^(df-3)))
+    if df > 1:
+        term, series = 1.0, 1.0
+        for k in range(1, (df - 1) // 2):
+            term *= c2 * (2 * k) / (2 * k + 1)
+            series += term
+        acc += s * math.cos(theta) * series
+    return 2.0 / math.pi * acc
+
+
+def student_t_isf(q: float, df: int) -> float:
+    """The t with P(T > t) = ``q`` (0 < q < 1/2) for Student's t with integer ``df`` >= 1: bisection
+    on :func:`_t_two_sided_inside` to the last bit (no scipy.stats, so that a trace starts at once)."""
+    lo, hi = 0.0, 1.0
+    while (1.0 - _t_two_sided_inside(hi, df)) / 2.0 > q:
+        hi *= 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if (1.0 - _t_two_sided_inside(mid, df)) / 2.0 > q:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 def grubbs_critical(n_batches: int, alpha: float = HEAVY_TAIL_ALPHA) -> float:
     """One-sided Grubbs critical value for ``n_batches`` normal samples at level ``alpha``:
     G = (n - 1)/sqrt(n) · sqrt(t² / (n - 2 + t²)), t the upper alpha/n quantile of Student's t
@@ -97,7 +134,7 @@ def grubbs_critical(n_batches: int, alpha: float = HEAVY_TAIL_ALPHA) -> float:
     n = int(n_batches)
     if n < 3:
         return math.inf
-    t = float(stats.t.isf(alpha / n, n - 2))
+    t = student_t_isf(alpha / n, n - 2)
     return (n - 1) / math.sqrt(n) * math.sqrt(t * t / (n - 2 + t * t))
 
 

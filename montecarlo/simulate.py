@@ -48,6 +48,7 @@ from . import kernel, tallies as _tallies
 from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, D_N_CUT, D_PHOTONS, D_ROULETTE, \
     D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, launch_parameters
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
+from .compiled import warm_up
 from .precision import SPATIAL, Target, batch_means, heavy_tail, next_round, target_status, target_tallies
 from .result import ENERGY_NAMES, Result
 from .rng import batch_states
@@ -397,6 +398,8 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
 
         runner = DaskRound(client)
 
+    if client is None:  # compile or load the kernels now, so that it never counts in the runtime
+        warm_up(p, tg, wp, shapes)
     bar = None
     if progress and sys.stderr.isatty():
         from tqdm import tqdm

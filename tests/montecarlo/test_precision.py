@@ -223,3 +223,16 @@ def test_a_target_met_when_the_time_limit_stops_the_run_says_both():
     assert tg["stopped_by"] == "time_limit" and tg["met"] and tg["error_reached"] <= 0.9
     assert res.target_line().startswith("target met when the time limit stopped the run: ")
     assert res.photons < 64 * 200_000
+
+
+@pytest.mark.parametrize("df", [1, 2, 3, 10, 30, 62, 126, 1000])
+def test_student_t_quantile_is_scipys(df):
+    """The tracer's own Student-t quantile (no scipy.stats at run time) is scipy's to 1e-9
+    relative over the tail probabilities the heavy-tail test uses (alpha / batches >= 1e-7) and
+    beyond; measured worst 5e-11 (round-off of 1 - P(|T| < t) in the far tail)."""
+    from scipy import stats
+
+    from montecarlo.precision import student_t_isf
+
+    for q in (0.4, 0.1, 1e-2, 1e-4 / 64, 1e-6, 1e-7):
+        assert student_t_isf(q, df) == pytest.approx(stats.t.isf(q, df), rel=1e-9, abs=0.0), q

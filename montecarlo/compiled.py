@@ -1,0 +1,63 @@
+"""The tracer's compiled kernels: whether numba's on-disk cache holds them, and a warm-up that
+compiles (or loads) them before a run starts its clock.
+
+The first trace after an install compiles ``trace_chunk`` (one to two minutes on 2 cores); every
+later one loads it from numba's cache in ``montecarlo/__pycache__`` (under a second). A run warms
+up with no photons first, so that the compile never counts in its runtime or photons per second,
+and says ``compiling the tracer (once)`` on stderr when the cache does not hold the kernel.
+``python -m montecarlo.compiled`` compiles ahead of the first trace.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["tracer_cached", "warm_up", "main"]
+
+COMPILING = "compiling the tracer (once; numba caches it for later runs)"
+
+
+def tracer_cached() -> bool | None:
+    """True when ``trace_chunk`` is compiled in this process or numba's cache holds it for the
+    current sources; False when it must be compiled; None when numba's cache cannot tell."""
+    from .kernel import trace_chunk
+
+    if trace_chunk.overloads:
+        return True
+    try:
+        return bool(trace_chunk._cache._cache_file._load_index())  # {} when missing or stale
+    except Exception:  # no on-disk cache (read-only install) or another numba layout
+        return None
+
+
+def warm_up(p: np.ndarray, tg: np.ndarray, wp: np.ndarray, shapes: dict, log=None) -> float:
+    """Compile or load the kernels for these arguments by tracing no photons; returns the seconds
+    it took. ``log`` (default a line on stderr) hears :data:`COMPILING` when the cache misses."""
+    from .batches import run_kernel
+    from .rng import batch_states
+
+    if tracer_cached() is False:
+        (log or (lambda m: print(f"bssrdf-ref: {m}", file=sys.stderr, flush=True)))(COMPILING)
+    t0 = time.perf_counter()
+    states = batch_states(0, 1)
+    run_kernel(p, tg, wp, states, np.zeros(1, dtype=np.int64), shapes, np.zeros(2, dtype=np.int64))
+    return time.perf_counter() - t0
+
+
+def main() -> int:
+    """Compile the kernels ahead of the first trace (``python -m montecarlo.compiled``)."""
+    from bssrdf_ref import Medium
+
+    from .simulate import simulate
+
+    t0 = time.perf_counter()
+    simulate(Medium(1.0, 0.01), 0.0, 64, seed=0, progress=False)
+    print(f"tracer kernels ready in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
