@@ -48,14 +48,18 @@ def warm_up(p: np.ndarray, tg: np.ndarray, wp: np.ndarray, shapes: dict, log=Non
 
 
 def main() -> int:
-    """Compile the kernels ahead of the first trace (``python -m montecarlo.compiled``)."""
+    """Compile the kernels ahead of the first trace (``python -m montecarlo.compiled``); the
+    parameters do not matter (one compile serves every medium, tally and option)."""
     from bssrdf_ref import Medium
 
-    from .simulate import simulate
+    from .kernel import W_SIZE, launch_parameters
+    from .tallies import PlaneStrip, TallySpec
 
-    t0 = time.perf_counter()
-    simulate(Medium(1.0, 0.01), 0.0, 64, seed=0, progress=False)
-    print(f"tracer kernels ready in {time.perf_counter() - t0:.1f} s")
+    p = launch_parameters(Medium(1.0, 0.01), 0.0, absorption="analog", boundary="stochastic", w_min=1e-4,
+                          roulette_survival=0.1, max_events=1000)
+    spec = TallySpec(plane_strip=PlaneStrip((-1.0, 1.0, 2), 0.5))
+    seconds = warm_up(p, spec.geometry(), np.zeros(W_SIZE), spec.shapes())
+    print(f"tracer kernels ready in {seconds:.1f} s")
     return 0
 
 

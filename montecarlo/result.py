@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from bssrdf_ref.medium import Medium
+from bssrdf_ref.storage import array_manifest, atomic_write, mismatched_arrays
 
 from .tallies import TallySpec
 
@@ -34,45 +33,11 @@ _MANIFEST_KEY = "__manifest__"
 ENERGY_NAMES = ("escaped", "absorbed", "cut_off", "specular", "roulette")
 
 
-def _sha256(a: np.ndarray) -> str:
-    a = np.ascontiguousarray(a)
-    h = hashlib.sha256()
-    h.update(str(a.dtype.str).encode())
-    h.update(json.dumps(list(a.shape)).encode())
-    h.update(a.tobytes())
-    return h.hexdigest()
-
-
 def inputs_hash(medium: Medium, theta_i: float, photons: int, seed: int, tallies: TallySpec, options: dict) -> str:
     """SHA-256 of the canonical JSON of everything that determines a run's numbers."""
     doc = {"medium": medium.as_dict(), "theta_i": float(theta_i), "photons": int(photons), "seed": int(seed),
            "tallies": tallies.to_dict(), "options": options}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
-
-
-def _file_mode() -> int:
-    """The mode ``open()`` gives a new file: 0o666 less the umask (0o644 under the usual 022)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
-def _atomic_write(path: Path, write) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, _file_mode())  # mkstemp makes 0600
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def _paths(path) -> tuple[Path, Path]:
@@ -241,8 +206,7 @@ class Result:
             "inputs_hash": inputs_hash(self.medium, self.theta_i, self.photons_requested, self.seed, self.tallies,
                                        self.options),
             "stats": self.stats,
-            "arrays": {k: {"shape": list(v.shape), "dtype": v.dtype.str, "sha256": _sha256(v)}
-                       for k, v in sorted(self.arrays.items())},
+            "arrays": array_manifest(self.arrays),
         }
 
     def save(self, path) -> Path:
@@ -252,8 +216,8 @@ class Result:
         text = json.dumps(man, indent=1, sort_keys=True)
         payload = dict(self.arrays)
         payload[_MANIFEST_KEY] = np.frombuffer(text.encode(), dtype=np.uint8)
-        _atomic_write(npz, lambda f: np.savez_compressed(f, **payload))
-        _atomic_write(js, lambda f: f.write(text.encode()))
+        atomic_write(npz, lambda f: np.savez_compressed(f, **payload))
+        atomic_write(js, lambda f: f.write(text.encode()))
         return npz
 
     @classmethod
@@ -287,9 +251,8 @@ class Result:
         if set(listed) != set(arrays):
             missing, extra = sorted(set(listed) - set(arrays)), sorted(set(arrays) - set(listed))
             raise ValueError(f"{npz}: arrays do not match the manifest (missing {missing}, unlisted {extra})")
-        for k, a in arrays.items():
-            if _sha256(a) != listed[k]["sha256"]:
-                raise ValueError(f"{npz}: array {k!r} does not match its checksum in the manifest")
+        for k in mismatched_arrays(arrays, listed)[:1]:
+            raise ValueError(f"{npz}: array {k!r} does not match its checksum in the manifest")
         try:
             medium = Medium(**man["medium"])
             tallies = TallySpec.from_dict(man["tallies"])

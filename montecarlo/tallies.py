@@ -87,7 +87,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from numba import njit
 
-from bssrdf_ref.validation import require_finite
+from bssrdf_ref.validation import require_finite, require_positive
 
 from .phase import hg_phase, spin
 from .rng import uniform, uniform_disc, uniform_open
@@ -156,13 +156,6 @@ def _as_grid(name, g) -> UniformGrid:
     return UniformGrid(*_grid(name, g))
 
 
-def _positive(name, v, allowed="> 0"):
-    v = require_finite(name, v, allowed)
-    if not v > 0:
-        raise ValueError(f"{name} must be {allowed}; got {v}")
-    return v
-
-
 @dataclass(frozen=True)
 class Map2D:
     """Rd(x, y) on ``x`` x ``y`` rectangles; ``x`` and ``y`` are (start, stop, n)."""
@@ -208,7 +201,7 @@ class PlaneStrip:
 
     def __init__(self, x, width=0.5):
         object.__setattr__(self, "x", _as_grid("plane x", x))
-        object.__setattr__(self, "width", _positive("strip width", width))
+        object.__setattr__(self, "width", require_positive("strip width", width))
 
     @property
     def centres(self) -> np.ndarray:
@@ -278,7 +271,7 @@ class PlaneNEE:
         if method not in NEE_METHODS:
             raise ValueError(f"nee method must be one of {', '.join(NEE_METHODS)}; got {method!r}")
         object.__setattr__(self, "x", _as_grid("plane x", x))
-        object.__setattr__(self, "width", _positive("nee width", width))
+        object.__setattr__(self, "width", require_positive("nee width", width))
         d = float(reach)
         if math.isnan(d) or d <= 0:
             raise ValueError(f"nee reach must be > 0 (inf = off); got {reach}")

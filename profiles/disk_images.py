@@ -24,8 +24,8 @@ import bssrdf_ref
 from bssrdf_ref import Medium
 from bssrdf_ref.materials import CHANNELS, JENSEN_2001
 from bssrdf_ref.render import Frame, Light
+from bssrdf_ref.storage import array_digest, atomic_write, mismatched_arrays
 from montecarlo.disk_source import default_oversample, trace_disk_image
-from montecarlo.result import _atomic_write, _sha256
 from montecarlo.simulate import kernel_hash
 
 from .store import DATA_DIR
@@ -110,9 +110,8 @@ def load_disk_image(material: str, theta: float, data_dir=DATA_DIR, study: DiskS
     if diff:
         raise ValueError(f"{path}: stored for another study ({', '.join(diff)} differ); regenerate it with "
                          "'python -m profiles.disk_images'")
-    for k, h in man.get("sha256", {}).items():
-        if k not in arrays or _sha256(arrays[k]) != h:
-            raise ValueError(f"{path}: array {k!r} does not match its checksum (corrupt file)")
+    for k in mismatched_arrays(arrays, man.get("sha256", {}))[:1]:
+        raise ValueError(f"{path}: array {k!r} does not match its checksum (corrupt file)")
     return DiskReference(material, float(theta), arrays["image"], arrays["stderr"], arrays["total"],
                          arrays["total_stderr"], man)
 
@@ -170,9 +169,9 @@ def regenerate_disk_images(materials=None, thetas=None, data_dir=DATA_DIR, study
         t0 = time.perf_counter()
         arrays, run = _trace(m, t, study, progress)
         man = dict(_want(m, t, study), run=run, version=bssrdf_ref.__version__, kernel_hash=kernel_hash(),
-                   sha256={k: _sha256(v) for k, v in arrays.items()})
-        _atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
-        _atomic_write(path.with_suffix(".json"), lambda f: f.write(json.dumps(man, indent=1).encode()))
+                   sha256={k: array_digest(v) for k, v in arrays.items()})
+        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+        atomic_write(path.with_suffix(".json"), lambda f: f.write(json.dumps(man, indent=1).encode()))
         log(f"[{i}/{len(jobs)}] {path.stem}: totals {', '.join(f'{v:.4f}' for v in arrays['total'])}, "
             f"{time.perf_counter() - t0:.1f} s")
         done.append(path.stem)

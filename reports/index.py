@@ -20,8 +20,10 @@ _CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1500px;color:#222;line-height:1.4}
 h1{font-size:1.5em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
 figure{margin:1.2em 0}figcaption{font-size:.9em;color:#444;max-width:1100px}
-.row{display:flex;gap:1.2em;align-items:flex-start}.row img{max-width:72%;height:auto;border:1px solid #ddd}
-.side{font-size:.85em;max-width:28%;max-height:760px;overflow-y:auto}
+.row{display:flex;gap:1.2em;align-items:flex-start}.row>a{flex:0 0 68%;min-width:0}
+.row img{display:block;width:100%;height:auto;border:1px solid #ddd}
+.side{flex:1 1 0;min-width:0;font-size:.85em}
+@media (max-width:1000px){.row{flex-direction:column}.row>a{flex:none;width:100%}}
 img.full{max-width:100%;height:auto;border:1px solid #ddd}
 .note{color:#a33;font-size:.9em}.scroll{max-height:640px;overflow:auto;border:1px solid #ddd}
 table.summary{border-collapse:collapse;font-size:12px}
