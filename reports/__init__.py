@@ -24,6 +24,7 @@ Examples
 
 from __future__ import annotations
 
+import os
 import time
 import traceback
 from pathlib import Path
@@ -98,7 +99,7 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
     "summary": {...} or None, "index": path, "notes": [...], "evaluator": Evaluator, "seconds": float}."""
     import profiles
 
-    from . import accuracy_speed, appearance, ground_truth, index, paper_profiles, render, stability_maps, summary
+    from . import index, paper_profiles
     from .common import PAPER_MODELS, Evaluator, ReferenceSet, check_models
 
     t_start = time.perf_counter()
@@ -123,37 +124,65 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
     ev.prepare(have)
     ev.save_cache()
     log(f"  models evaluated in {time.perf_counter() - t0:.1f} s")
-    builders = {"paper": paper_profiles.build, "accuracy-speed": accuracy_speed.build,
-                "stability": stability_maps.build, "appearance": appearance.build, "render": render.build,
-                "ground-truth": ground_truth.build}
     sections, all_figs, summary_out = {}, [], None
     failed = {}
+    jobs = {fam: (lambda fam=fam: _build_family(fam, ev, out_dir)) for fam in families}
+    if len(jobs) > 1 and (workers or os.cpu_count() or 1) > 1:
+        # the families are independent: each in a forked child, as many at a time as there are
+        # cores (the parent's loaded references and evaluations are inherited)
+        from .isolated import run_isolated
+
+        outcomes = run_isolated(jobs, workers=workers, timeout=FAMILY_TIMEOUT, daemon=False)
+        done = {fam: (o.value if o.status == "ok" else {"failed": f"{o.status}: {o.message}"})
+                for fam, o in outcomes.items()}
+    else:
+        done = {fam: job() for fam, job in jobs.items()}
     for fam in families:
-        t0 = time.perf_counter()
-        try:
-            if fam == "summary":
-                summary_out = summary.write_tables(ev, _scenes_for("summary"), out_dir)
-                sections[fam] = index.summary_section(summary_out, out_dir)
-            else:
-                figs = builders[fam](ev, out_dir)
-                all_figs += figs
-                extra = ""
-                if fam == "paper":
-                    extra = _write_paper_claim(figs, out_dir)
-                elif fam == "render":
-                    extra = figs[-1].data.get("lead", "")
-                sections[fam] = index.figure_section(fam, FAMILIES[fam], figs, out_dir, lead=extra)
-        except Exception as exc:  # one broken family must not take the others down; reported below
-            failed[fam] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=6)}"
-            log(f"  {fam}: FAILED ({type(exc).__name__}: {exc})")
+        out = done[fam]
+        if "failed" in out:
+            failed[fam] = out["failed"]
+            log(f"  {fam}: FAILED ({out['failed'].splitlines()[0]})")
             continue
-        log(f"  {fam}: {time.perf_counter() - t0:.1f} s")
+        sections[fam] = out["section"]
+        all_figs += out["figures"]
+        summary_out = out.get("summary", summary_out)
+        log(f"  {fam}: {out['seconds']:.1f} s")
     ev.save_cache()
     notes = [f"{n}: {why}" for n, why in sorted(refs.missing.items())]
     idx = index.write_index(out_dir, sections, data_dir=str(refs.data_dir), fresh=fresh, missing=notes,
                             seconds=time.perf_counter() - t_start, failed=failed)
     return {"figures": all_figs, "summary": summary_out, "index": idx, "notes": notes, "evaluator": ev,
             "failed": failed, "seconds": time.perf_counter() - t_start}
+
+
+#: seconds a figure family may take before it is stopped and reported as failed
+FAMILY_TIMEOUT = 1800.0
+
+
+def _build_family(fam: str, ev, out_dir: Path) -> dict:
+    """Build one family: {"section", "figures", "summary" (the summary family), "seconds"}, or
+    {"failed": message with traceback} (one broken family must not take the others down)."""
+    from . import accuracy_speed, appearance, ground_truth, index, paper_profiles, render, stability_maps, summary
+
+    builders = {"paper": paper_profiles.build, "accuracy-speed": accuracy_speed.build,
+                "stability": stability_maps.build, "appearance": appearance.build, "render": render.build,
+                "ground-truth": ground_truth.build}
+    t0 = time.perf_counter()
+    try:
+        if fam == "summary":
+            summary_out = summary.write_tables(ev, _scenes_for("summary"), out_dir)
+            return {"section": index.summary_section(summary_out, out_dir), "figures": [], "summary": summary_out,
+                    "seconds": time.perf_counter() - t0}
+        figs = builders[fam](ev, out_dir)
+        extra = ""
+        if fam == "paper":
+            extra = _write_paper_claim(figs, out_dir)
+        elif fam == "render":
+            extra = figs[-1].data.get("lead", "")
+        return {"section": index.figure_section(fam, FAMILIES[fam], figs, out_dir, lead=extra), "figures": figs,
+                "seconds": time.perf_counter() - t0}
+    except Exception as exc:
+        return {"failed": f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=6)}"}
 
 
 def _write_paper_claim(figs, out_dir: Path) -> str:

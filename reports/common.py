@@ -199,6 +199,28 @@ def _code_hash() -> str:
     return h.hexdigest()[:16]
 
 
+def _evaluation_hash() -> str:
+    """A hash of every source a cached :class:`Evaluation` depends on: the library (the models,
+    :func:`_code_hash`), ``profiles.compare`` (the bin averages of ``model_curve``) and this
+    module (:func:`_evaluate`). A change of any of them recomputes every evaluation."""
+    import importlib
+
+    from bssrdf_ref.storage import files_digest
+
+    return files_digest([importlib.import_module("profiles.compare").__file__, __file__], salt=_code_hash())
+
+
+def _reference_digest(ref) -> str:
+    """A digest of what an evaluation reads of a reference: its bins and, so that a regenerated
+    reference recomputes, its values."""
+    from bssrdf_ref.storage import array_digest
+
+    x, rd, se = ref.profile()
+    parts = [ref.plane_tally, repr(float(ref.strip_width)), array_digest(ref.x_edges), array_digest(rd),
+             array_digest(se), json.dumps(ref.scene.medium.as_dict(), sort_keys=True), repr(ref.scene.theta_i)]
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()[:24]
+
+
 def _plugin_hash(model_name: str) -> str:
     """A hash of a plug-in model's module source ("" for a built-in model, covered by :func:`_code_hash`)."""
     if not is_plugin(model_name):
@@ -250,7 +272,10 @@ class Evaluator:
     each with a ``timeout``: a model that does not return is recorded as ``"timeout"`` instead of
     stopping the report. Model totals (closed form, or the plane integral where there is none:
     0.1-1 s each for the directional dipole) are cached in ``cache_dir/model-totals.json`` under
-    a hash of the model sources.
+    a hash of the model sources. Whole evaluations (curve, total, timing, health, fine points)
+    are cached in ``cache_dir/model-evaluations.pkl`` under :func:`_evaluation_hash`, each keyed
+    by the model (and a plug-in's source), the reference's bins and values, the fine points and
+    the timing settings; a cached timing is the one measured when the evaluation was computed.
     """
 
     def __init__(self, refs: ReferenceSet, cache_dir=None, timing_repeats: int = 5, timing_points: int = 1001,
@@ -268,6 +293,10 @@ class Evaluator:
         self._hash = _code_hash()
         self._totals = self._read_cache()
         self._dirty = False
+        self._evals_path = None if cache_dir is None else Path(cache_dir) / "model-evaluations.pkl"
+        self._evals_hash = _evaluation_hash()
+        self._evals = self._read_evaluations()
+        self._evals_dirty = False
 
     # -- cache of model totals
     def _read_cache(self) -> dict:
@@ -279,7 +308,32 @@ class Evaluator:
             return {}
         return doc.get("totals", {}) if doc.get("code_hash") == self._hash else {}
 
+    def _read_evaluations(self) -> dict:
+        import pickle
+
+        if self._evals_path is None or not self._evals_path.exists():
+            return {}
+        try:
+            with open(self._evals_path, "rb") as fh:
+                doc = pickle.load(fh)
+        except Exception:  # a corrupt or foreign cache is recomputed, never trusted
+            return {}
+        return doc.get("evaluations", {}) if doc.get("hash") == self._evals_hash else {}
+
+    def _evaluation_key(self, model_name: str, ref, fine_x) -> str:
+        fx = "" if fine_x is None else hashlib.sha256(np.ascontiguousarray(fine_x, dtype=float).tobytes()).hexdigest()
+        return "|".join([self._total_key(model_name, ref.scene), _reference_digest(ref), fx,
+                         f"{self.timing_repeats}x{self.timing_points}"])
+
     def save_cache(self) -> None:
+        if self._evals_path is not None and self._evals_dirty:
+            import pickle
+
+            from bssrdf_ref.storage import atomic_write
+
+            doc = {"hash": self._evals_hash, "evaluations": self._evals}
+            atomic_write(self._evals_path, lambda f: pickle.dump(doc, f, protocol=pickle.HIGHEST_PROTOCOL))
+            self._evals_dirty = False
         if self._cache_path is None or not self._dirty:
             return
         self._cache_path.parent.mkdir(parents=True, exist_ok=True)
@@ -309,6 +363,10 @@ class Evaluator:
             for mn in models:
                 if (mn, sn) in self._eval:
                     continue
+                cached = self._evals.get(self._evaluation_key(mn, ref, self.fine_x.get(sn)))
+                if cached is not None:
+                    self._eval[(mn, sn)] = cached
+                    continue
                 total = self._totals.get(self._total_key(mn, ref.scene))
                 jobs[(mn, sn)] = (lambda mn=mn, ref=ref, total=total, fx=self.fine_x.get(sn):
                                   _evaluate(mn, ref, total, fx, self.timing_repeats, self.timing_points))
@@ -324,7 +382,10 @@ class Evaluator:
             if out.status == "ok":
                 v = out.value
                 self._eval[(mn, sn)] = Evaluation("ok", v["curve"], v["total"], v["seconds"], v["health"], v["fine"])
-                key = self._total_key(mn, self.refs.get(sn).scene)
+                ref = self.refs.get(sn)
+                self._evals[self._evaluation_key(mn, ref, self.fine_x.get(sn))] = self._eval[(mn, sn)]
+                self._evals_dirty = True
+                key = self._total_key(mn, ref.scene)
                 if key not in self._totals:
                     self._totals[key] = v["total"]
                     self._dirty = True
@@ -393,15 +454,21 @@ class Figure:
 
 
 def save_figure(fig, out_dir: Path, name: str) -> list[Path]:
-    """Write ``name.png`` (150 dpi) and ``name.pdf`` into ``out_dir``; close the figure."""
+    """Write ``name.png`` (150 dpi) and ``name.pdf`` into ``out_dir``, cropped to what is drawn
+    (as ``bbox_inches="tight"``); close the figure. The layout engine runs once, and the crop is
+    measured once, for both files (each ``savefig(bbox_inches="tight")`` would lay out and draw
+    the figure twice more)."""
     import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    fig.canvas.draw()  # the layout engine (constrained layout) places the axes here
+    fig.set_layout_engine("none")  # keep those positions for both files
+    bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
     files = []
     for ext, kw in (("png", {"dpi": 150}), ("pdf", {})):
         p = out_dir / f"{name}.{ext}"
-        fig.savefig(p, bbox_inches="tight", **kw)
+        fig.savefig(p, bbox_inches=bbox, **kw)
         files.append(p)
     plt.close(fig)
     return files

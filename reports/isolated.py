@@ -61,9 +61,10 @@ def _inline(jobs: dict) -> dict:
     return res
 
 
-def run_isolated(jobs: dict, workers: int | None = None, timeout: float = 10.0) -> dict:
+def run_isolated(jobs: dict, workers: int | None = None, timeout: float = 10.0, daemon: bool = True) -> dict:
     """Run each ``jobs[key]()`` (a callable without arguments returning a picklable value) in a
-    forked child; return ``{key: Outcome}``."""
+    forked child; return ``{key: Outcome}``. ``daemon=False`` lets a job fork workers of its own
+    (a daemonic process may not); a job still running at ``timeout`` is killed either way."""
     if not jobs:
         return {}
     try:
@@ -78,7 +79,7 @@ def run_isolated(jobs: dict, workers: int | None = None, timeout: float = 10.0) 
         while queue and len(active) < workers:
             key, fn = queue.popleft()
             recv, send = ctx.Pipe(duplex=False)
-            p = ctx.Process(target=_child, args=(fn, send), daemon=True)
+            p = ctx.Process(target=_child, args=(fn, send), daemon=daemon)
             p.start()
             send.close()
             active[recv] = (key, p, time.perf_counter())
