@@ -201,13 +201,11 @@ def _code_hash() -> str:
 
 def _evaluation_hash() -> str:
     """A hash of every source a cached :class:`Evaluation` depends on: the library (the models,
-    :func:`_code_hash`), ``profiles.compare`` (the bin averages of ``model_curve``) and this
-    module (:func:`_evaluate`). A change of any of them recomputes every evaluation."""
-    import importlib
-
+    :func:`_code_hash`), the ``profiles`` package (the bin averages of ``profiles.model_curve``)
+    and this module (:func:`_evaluate`). A change of any of them recomputes every evaluation."""
     from bssrdf_ref.storage import files_digest
 
-    return files_digest([importlib.import_module("profiles.compare").__file__, __file__], salt=_code_hash())
+    return files_digest([*sorted(Path(profiles.__file__).parent.glob("*.py")), __file__], salt=_code_hash())
 
 
 def _reference_digest(ref) -> str:
