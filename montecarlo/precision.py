@@ -52,11 +52,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-<<<<<<< HEAD
-__all__ = ["Target", "batch_means", "heavy_tail", "grubbs_critical", "student_t_isf", "HEAVY_TAIL_ALPHA", "bin_distances",
-=======
-__all__ = ["Target", "batch_means", "batch_covariance", "heavy_tail", "grubbs_critical", "HEAVY_TAIL_ALPHA", "bin_distances",
->>>>>>> main
+__all__ = ["Target", "batch_means", "batch_covariance", "heavy_tail", "grubbs_critical", "student_t_isf",
+           "HEAVY_TAIL_ALPHA", "bin_distances",
            "target_status", "TargetStatus", "next_round",
            "target_tallies"]
 
