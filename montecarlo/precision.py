@@ -95,7 +95,6 @@ def batch_means(sums: np.ndarray, n_b: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return m, np.sqrt(var)
 
 
-<<<<<<< HEAD
 def _t_two_sided_inside(t: float, df: int) -> float:
     """P(|T| < t) for Student's t with an integer ``df`` >= 1 degrees of freedom, by the finite
     series in θ = atan(t/√df) (Abramowitz & Stegun 26.7.3-4)."""
@@ -132,7 +131,8 @@ def student_t_isf(q: float, df: int) -> float:
         else:
             hi = mid
     return 0.5 * (lo + hi)
-=======
+
+
 def batch_covariance(sums: np.ndarray, n_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(mean per photon, covariance matrix of the mean) of the bins of ``sums`` (B, k) over ``n_b`` photons.
 
@@ -153,7 +153,6 @@ def batch_covariance(sums: np.ndarray, n_b: np.ndarray) -> tuple[np.ndarray, np.
         return m, np.full((m.size, m.size), np.nan)
     r = s - n * m
     return m, r.T @ r / (total * total) * (nb / (nb - 1))
->>>>>>> main
 
 
 def grubbs_critical(n_batches: int, alpha: float = HEAVY_TAIL_ALPHA) -> float:
