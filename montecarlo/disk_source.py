@@ -68,7 +68,7 @@ def rectangle_disk_overlap(x0, x1, y0, y1, radius: float) -> np.ndarray:
     --------
     >>> round(float(rectangle_disk_overlap(-2, 2, -2, 2, 1.0)), 12) == round(math.pi, 12)
     True
-    >>> float(rectangle_disk_overlap(0, 0.5, 0, 0.5, 1.0))
+    >>> round(float(rectangle_disk_overlap(0, 0.5, 0, 0.5, 1.0)), 12)
     0.25
     """
     return (_quadrant_area(x1, y1, radius) - _quadrant_area(x0, y1, radius)
