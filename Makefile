@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_models.py
 	$(PY) benchmarks/bench_tracer.py
 	$(PY) benchmarks/bench_render.py
+	$(PY) benchmarks/bench_startup.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

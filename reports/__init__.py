@@ -127,7 +127,7 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
     sections, all_figs, summary_out = {}, [], None
     failed = {}
     jobs = {fam: (lambda fam=fam: _build_family(fam, ev, out_dir)) for fam in families}
-    if len(jobs) > 1 and (workers or os.cpu_count() or 1) > 1:
+    if len(jobs) > 1 and (workers or os.cpu_count() or 1) > 1 and _fork_is_safe():
         # the families are independent: each in a forked child, as many at a time as there are
         # cores (the parent's loaded references and evaluations are inherited)
         from .isolated import run_isolated
@@ -153,6 +153,16 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
                             seconds=time.perf_counter() - t_start, failed=failed)
     return {"figures": all_figs, "summary": summary_out, "index": idx, "notes": notes, "evaluator": ev,
             "failed": failed, "seconds": time.perf_counter() - t_start}
+
+
+def _fork_is_safe() -> bool:
+    """True unless this process has started numba's thread pool (a fresh reference traced here):
+    a forked child of such a process cannot trace in parallel (the render family's disk images),
+    so the families then run one after the other in this process."""
+    import sys
+
+    parallel = sys.modules.get("numba.np.ufunc.parallel")
+    return not getattr(parallel, "_is_initialized", False)
 
 
 #: seconds a figure family may take before it is stopped and reported as failed
