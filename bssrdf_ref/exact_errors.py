@@ -92,7 +92,8 @@ def markdown_table(rows: list[ExactComparison]) -> str:
            "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r.model} | {r.orders} | {r.albedo:g} | {r.theta_i:g} | {r.total:.5f} | {r.exact_all:.5f} | "
-                   f"{r.exact_same_orders:.5f} | {signed(100 * r.error_all, 2)}% | {signed(100 * r.error_same_orders, 2)}% |")
+                   f"{r.exact_same_orders:.5f} | {signed(100 * r.error_all, 2)}% | "
+                   f"{signed(100 * r.error_same_orders, 2)}% |")
     return "\n".join(out) + "\n"
 
 
@@ -105,7 +106,7 @@ def markdown_error_matrix(cases: list[tuple[str, Medium]], theta_i: float = 0.0)
     for label, medium in cases:
         exact_all, exact_single, _ = reference_totals(medium, theta_i)
         errors = [compare_with_reference(n, medium, theta_i).error_all for n in names]
-        cells = [f"{medium.eta:g}", f"{medium.albedo:.5f}", f"{exact_all:.5f}", f"{100 * exact_single / exact_all:.1f}%",
-                 *(f"{signed(100 * e, 2)}%" for e in errors)]
+        cells = [f"{medium.eta:g}", f"{medium.albedo:.5f}", f"{exact_all:.5f}",
+                 f"{100 * exact_single / exact_all:.1f}%", *(f"{signed(100 * e, 2)}%" for e in errors)]
         out.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"

@@ -25,7 +25,8 @@ from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_
 from bssrdf_ref.cli import parse_range as parse_points
 from bssrdf_ref.render.cli import RenderSource, add_render_source
 
-__all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace", "add_profile_mc_options",
+__all__ = ["add_commands", "render_mc",
+           "add_trace_parser", "add_trace_arguments", "run_trace", "add_profile_mc_options",
            "run_profile_mc", "parse_range", "allow_negative_ranges"]
 
 TRACE_EXAMPLE = """example:

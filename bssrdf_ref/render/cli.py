@@ -131,7 +131,8 @@ def _plan(args) -> dict:
     if args.extent is not None and not args.extent > 0:
         raise ValueError(f"--extent W must be > 0 (the frame's half-width); got {args.extent:g}")
     light = parse_light(args.light, 0.0 if args.theta_i is None else args.theta_i, default_radius=args.extent)
-    frame = Frame(args.extent if args.extent is not None else 2.0 * light.radius, _check_count("--pixels P", args.pixels, 1))
+    frame = Frame(args.extent if args.extent is not None else 2.0 * light.radius,
+                  _check_count("--pixels P", args.pixels, 1))
     method = args.method or ("estimator" if not mc else None)
     if mc and args.method is not None:
         raise ValueError(f"--method applies to a MODEL; {args.model!r} is its own image source")
@@ -191,7 +192,8 @@ def run_render(args) -> int:
     np.save(npy, image)
     write_png(png, image, exposure)
     doc = {
-        "command": "render", "model": args.model.strip().lower() if plan["mc"] else model.name, "method": plan["method"],
+        "command": "render", "model": args.model.strip().lower() if plan["mc"] else model.name,
+        "method": plan["method"],
         "media": [md.as_dict() for _, md in media], "channels": [ch for ch, _ in media],
         "material": args.material, "light": light.as_dict(), "frame": frame.as_dict(),
         "samples": None if plan["method"] == "quadrature" else plan["samples"],
