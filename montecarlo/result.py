@@ -26,7 +26,7 @@ from bssrdf_ref.storage import array_manifest, atomic_write, mismatched_arrays
 
 from .tallies import TallySpec
 
-__all__ = ["Result", "FORMAT"]
+__all__ = ["Result", "FORMAT", "run_paths"]
 
 FORMAT = "bssrdf-ref-mc/1"
 _MANIFEST_KEY = "__manifest__"
@@ -38,6 +38,11 @@ def inputs_hash(medium: Medium, theta_i: float, photons: int, seed: int, tallies
     doc = {"medium": medium.as_dict(), "theta_i": float(theta_i), "photons": int(photons), "seed": int(seed),
            "tallies": tallies.to_dict(), "options": options}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def run_paths(path) -> tuple[Path, Path]:
+    """(the .npz, the .json manifest) that :meth:`Result.save` writes for ``path``."""
+    return _paths(path)
 
 
 def _paths(path) -> tuple[Path, Path]:

@@ -49,7 +49,8 @@ from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, 
     D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, launch_parameters
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
 from .compiled import warm_up
-from .precision import SPATIAL, Target, batch_means, heavy_tail, next_round, target_status, target_tallies
+from .precision import (SPATIAL, NoBinsCounted, Target, batch_means, floor_out_of_reach, heavy_tail, next_round,
+                        target_status, target_tallies)
 from .result import ENERGY_NAMES, Result
 from .rng import batch_states
 from .tallies import TallySpec
@@ -430,12 +431,19 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
                 rounds.append(int(d[:, D_PHOTONS].sum()))
                 done_before += rounds[-1]
                 if target is not None:
-                    status = target_status(target, tallies, _target_values(names, sums, diag[:, D_PHOTONS], areas))
+                    values = _target_values(names, sums, diag[:, D_PHOTONS], areas)
+                    status = target_status(target, tallies, values)
+                    why = floor_out_of_reach(target, tallies, values) if status.counted == 0 else None
+                    if why:
+                        raise NoBinsCounted(why, target.floor, max(float(np.max(v[0])) for v in values.values()))
                     if bar is not None:
                         bar.set_postfix_str(f"worst {status.reached:.2%} ({status.flagged} flagged) -> target "
                                             f"{target.error:.2%}", refresh=True)
                 if intr.hit:
                     stopped_by = "interrupt"
+                    break
+                if getattr(runner, "lost", None):  # a cluster left with no worker (montecarlo.distributed)
+                    stopped_by = "workers_lost"
                     break
                 if should_stop():  # a round cut short: stats["target"]["met"] still says where it got
                     stopped_by = "time_limit"
@@ -459,6 +467,10 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     n_b = diag[:, D_PHOTONS]
     n_done = int(n_b.sum())
     if n_done == 0:
+        if stopped_by == "workers_lost":
+            from .distributed import WorkersLost
+
+            raise WorkersLost(runner.lost)
         raise KeyboardInterrupt
 
     W = tallies.view_weights()
@@ -510,7 +522,7 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
 
     stats["energy"] = {e: [num(f"energy/{e}"), num(f"energy/{e}/stderr")] for e in ENERGY_NAMES}
     stats["total"] = [num("total/all"), num("total/all/stderr")]
-    partial = stopped_by == "interrupt" or (target is None and n_done < photons)
+    partial = stopped_by in ("interrupt", "workers_lost") or (target is None and n_done < photons)
     res = Result(medium=medium, theta_i=theta_i, photons=n_done, photons_requested=photons, seed=seed,
                  tallies=tallies, options=opts, partial=partial, arrays=arrays, stats=stats,
                  version=bssrdf_ref.__version__, kernel_hash=kernel_hash())
