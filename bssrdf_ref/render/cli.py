@@ -47,6 +47,8 @@ samples of transmitted light per frame for the estimator (default 256) and photo
 """
 
 _DEFAULTS = {"samples": 256, "frames": 16}
+#: the kinds of --light, as the messages name them
+_LIGHTS = {"disk": "the collimated disk light", "sky": "the uniform sky"}
 
 
 @dataclass(frozen=True)
@@ -134,8 +136,8 @@ def _plan(args) -> dict:
         raise ValueError(f"--extent W must be > 0 (the frame's half-width); got {args.extent:g}")
     light = parse_light(args.light, 0.0 if args.theta_i is None else args.theta_i, default_radius=args.extent)
     if mc and light.kind not in source.lights:
-        raise ValueError(f"--light {args.light}: {args.model!r} renders the {' or '.join(source.lights)} light only; "
-                         f"{light.kind} is for a MODEL, by the estimator or --method quadrature")
+        raise ValueError(f"--light {args.light}: {args.model!r} renders {' or '.join(_LIGHTS[k] for k in source.lights)} "
+                         f"only; {_LIGHTS[light.kind]} is for a MODEL, by the estimator or --method quadrature")
     frame = Frame(args.extent if args.extent is not None else 2.0 * light.radius,
                   _check_count("--pixels P", args.pixels, 1))
     method = args.method or ("estimator" if not mc else None)

@@ -19,7 +19,7 @@ def _one_line(code, out, err, word):
 
 @pytest.fixture()
 def no_render(monkeypatch):
-    import reports.render_cli as rc
+    import bssrdf_ref.render.cli as rc
 
     def rendered(*a, **k):
         raise AssertionError("the work started before the input was checked")
