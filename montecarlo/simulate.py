@@ -46,6 +46,7 @@ from . import kernel, variance as _variance
 from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, D_N_CUT, D_PHOTONS, D_ROULETTE, \
     D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, launch_parameters
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
+from .compiled import warm_up
 from .precision import (SPATIAL, NoBinsCounted, Target, batch_means, floor_out_of_reach, heavy_tail, next_round,
                         target_status, target_tallies)
 from .result import ENERGY_NAMES, Result
@@ -553,6 +554,8 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
         from .distributed import DaskRound
 
         runner = DaskRound(client)
+    if client is None:  # compile or load the kernels now, so that it never counts in the runtime
+        warm_up(plan.p, plan.tg, plan.wp, plan.tallies.shapes())
     rule = FixedBudget(plan.photons) if target is None else TargetRule(target)
     bar = _Progress(progress, plan.photons)
     try:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bssrdf_ref.cli import EXIT_BAD_INPUT
+from bssrdf_ref.numtext import signed
 
 __all__ = ["add_commands", "run_scenes", "run_compare", "add_compare_output", "CompareOutcome", "reference_of_run"]
 
@@ -97,7 +98,7 @@ def _compare_model(name: str, ref, run=None) -> CompareOutcome:
     model = get_model(name)
     c = compare_model(model, ref)
     _require_bins(c, ref, run)
-    total = "n/a" if c.total_rel_error is None else f"{100 * c.total_rel_error:+.2f}%"
+    total = "n/a" if c.total_rel_error is None else f"{signed(100 * c.total_rel_error, 2)}%"
     print(f"model {model.name} {_against(ref, run)}")
     _print_metrics(c)
     ref_total, ref_err = ref.result.total(reference_order(model))

@@ -23,6 +23,7 @@ import numpy as np
 
 import profiles
 from bssrdf_ref.models import get_model, is_plugin
+from bssrdf_ref.numtext import signed as signed_text
 
 __all__ = ["PAPER_MODELS", "MODEL_STYLE", "REFERENCE_STYLE", "ReferenceSet", "Evaluator", "Evaluation", "Health",
            "Figure", "save_figure", "scene_params", "fmt_pct", "OUT_DIR", "check_models", "model_style", "short_label"]
@@ -83,7 +84,7 @@ def fmt_pct(v, digits: int = 1, signed: bool = False) -> str:
     """``v`` (a fraction) as a percentage, or ``n/a`` for None/NaN."""
     if v is None or not np.isfinite(v):
         return "n/a"
-    return f"{100 * v:{'+' if signed else ''}.{digits}f}%"
+    return f"{signed_text(100 * v, digits) if signed else f'{100 * v:.{digits}f}'}%"
 
 
 def scene_params(sc) -> dict:
@@ -109,9 +110,9 @@ class ReferenceSet:
         Only these scenes; every other scene counts as missing (for quick partial reports and tests).
     """
 
-    def __init__(self, data_dir=profiles.DATA_DIR, fresh: bool = False, fresh_photons: int | None = None,
+    def __init__(self, data_dir=None, fresh: bool = False, fresh_photons: int | None = None,
                  progress: bool = True, log=print, scenes=None):
-        self.data_dir = Path(data_dir)
+        self.data_dir = Path(profiles.DATA_DIR if data_dir is None else data_dir)
         self.fresh = fresh
         self.fresh_photons = fresh_photons
         self.progress = progress
@@ -195,6 +196,26 @@ def _code_hash() -> str:
     return h.hexdigest()[:16]
 
 
+def _evaluation_hash() -> str:
+    """A hash of every source a cached :class:`Evaluation` depends on: the library (the models,
+    :func:`_code_hash`), the ``profiles`` package (the bin averages of ``profiles.model_curve``)
+    and this module (:func:`_evaluate`). A change of any of them recomputes every evaluation."""
+    from bssrdf_ref.storage import files_digest
+
+    return files_digest([*sorted(Path(profiles.__file__).parent.glob("*.py")), __file__], salt=_code_hash())
+
+
+def _reference_digest(ref) -> str:
+    """A digest of what an evaluation reads of a reference: its bins and, so that a regenerated
+    reference recomputes, its values."""
+    from bssrdf_ref.storage import array_digest
+
+    x, rd, se = ref.profile()
+    parts = [ref.plane_tally, repr(float(ref.strip_width)), array_digest(ref.x_edges), array_digest(rd),
+             array_digest(se), json.dumps(ref.scene.medium.as_dict(), sort_keys=True), repr(ref.scene.theta_i)]
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()[:24]
+
+
 def _plugin_hash(model_name: str) -> str:
     """A hash of a plug-in model's module source ("" for a built-in model, covered by :func:`_code_hash`)."""
     if not is_plugin(model_name):
@@ -246,7 +267,10 @@ class Evaluator:
     each with a ``timeout``: a model that does not return is recorded as ``"timeout"`` instead of
     stopping the report. Model totals (closed form, or the plane integral where there is none:
     0.1-1 s each for the directional dipole) are cached in ``cache_dir/model-totals.json`` under
-    a hash of the model sources.
+    a hash of the model sources. Whole evaluations (curve, total, timing, health, fine points)
+    are cached in ``cache_dir/model-evaluations.pkl`` under :func:`_evaluation_hash`, each keyed
+    by the model (and a plug-in's source), the reference's bins and values, the fine points and
+    the timing settings; a cached timing is the one measured when the evaluation was computed.
     """
 
     def __init__(self, refs: ReferenceSet, cache_dir=None, timing_repeats: int = 5, timing_points: int = 1001,
@@ -264,6 +288,10 @@ class Evaluator:
         self._hash = _code_hash()
         self._totals = self._read_cache()
         self._dirty = False
+        self._evals_path = None if cache_dir is None else Path(cache_dir) / "model-evaluations.pkl"
+        self._evals_hash = _evaluation_hash()
+        self._evals = self._read_evaluations()
+        self._evals_dirty = False
 
     # -- cache of model totals
     def _read_cache(self) -> dict:
@@ -275,7 +303,32 @@ class Evaluator:
             return {}
         return doc.get("totals", {}) if doc.get("code_hash") == self._hash else {}
 
+    def _read_evaluations(self) -> dict:
+        import pickle
+
+        if self._evals_path is None or not self._evals_path.exists():
+            return {}
+        try:
+            with open(self._evals_path, "rb") as fh:
+                doc = pickle.load(fh)
+        except Exception:  # a corrupt or foreign cache is recomputed, never trusted
+            return {}
+        return doc.get("evaluations", {}) if doc.get("hash") == self._evals_hash else {}
+
+    def _evaluation_key(self, model_name: str, ref, fine_x) -> str:
+        fx = "" if fine_x is None else hashlib.sha256(np.ascontiguousarray(fine_x, dtype=float).tobytes()).hexdigest()
+        return "|".join([self._total_key(model_name, ref.scene), _reference_digest(ref), fx,
+                         f"{self.timing_repeats}x{self.timing_points}"])
+
     def save_cache(self) -> None:
+        if self._evals_path is not None and self._evals_dirty:
+            import pickle
+
+            from bssrdf_ref.storage import atomic_write
+
+            doc = {"hash": self._evals_hash, "evaluations": self._evals}
+            atomic_write(self._evals_path, lambda f: pickle.dump(doc, f, protocol=pickle.HIGHEST_PROTOCOL))
+            self._evals_dirty = False
         if self._cache_path is None or not self._dirty:
             return
         self._cache_path.parent.mkdir(parents=True, exist_ok=True)
@@ -305,6 +358,10 @@ class Evaluator:
             for mn in models:
                 if (mn, sn) in self._eval:
                     continue
+                cached = self._evals.get(self._evaluation_key(mn, ref, self.fine_x.get(sn)))
+                if cached is not None:
+                    self._eval[(mn, sn)] = cached
+                    continue
                 total = self._totals.get(self._total_key(mn, ref.scene))
                 jobs[(mn, sn)] = (lambda mn=mn, ref=ref, total=total, fx=self.fine_x.get(sn):
                                   _evaluate(mn, ref, total, fx, self.timing_repeats, self.timing_points))
@@ -320,7 +377,10 @@ class Evaluator:
             if out.status == "ok":
                 v = out.value
                 self._eval[(mn, sn)] = Evaluation("ok", v["curve"], v["total"], v["seconds"], v["health"], v["fine"])
-                key = self._total_key(mn, self.refs.get(sn).scene)
+                ref = self.refs.get(sn)
+                self._evals[self._evaluation_key(mn, ref, self.fine_x.get(sn))] = self._eval[(mn, sn)]
+                self._evals_dirty = True
+                key = self._total_key(mn, ref.scene)
                 if key not in self._totals:
                     self._totals[key] = v["total"]
                     self._dirty = True
@@ -389,15 +449,21 @@ class Figure:
 
 
 def save_figure(fig, out_dir: Path, name: str) -> list[Path]:
-    """Write ``name.png`` (150 dpi) and ``name.pdf`` into ``out_dir``; close the figure."""
+    """Write ``name.png`` (150 dpi) and ``name.pdf`` into ``out_dir``, cropped to what is drawn
+    (as ``bbox_inches="tight"``); close the figure. The layout engine runs once, and the crop is
+    measured once, for both files (each ``savefig(bbox_inches="tight")`` would lay out and draw
+    the figure twice more)."""
     import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    fig.canvas.draw()  # the layout engine (constrained layout) places the axes here
+    fig.set_layout_engine("none")  # keep those positions for both files
+    bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
     files = []
     for ext, kw in (("png", {"dpi": 150}), ("pdf", {})):
         p = out_dir / f"{name}.{ext}"
-        fig.savefig(p, bbox_inches="tight", **kw)
+        fig.savefig(p, bbox_inches=bbox, **kw)
         files.append(p)
     plt.close(fig)
     return files
