@@ -117,3 +117,28 @@ def hotelling():
     """:func:`hotelling_p`."""
     return hotelling_p
 
+
+
+@pytest.fixture()
+def run_cli(capsys):
+    """``bssrdf-ref ARGV`` in this process: (exit code, stdout, stderr)."""
+    from bssrdf_ref.cli import main
+
+    def run(argv):
+        code = main(argv)
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def one_line_error():
+    """Assert a refusal as the CLI gives it: exit code 2, nothing on stdout, one line on stderr
+    that contains ``word`` (the option as typed)."""
+
+    def check(code, out, err, word):
+        lines = err.strip().splitlines()
+        assert code == 2 and out == "" and len(lines) == 1 and word in lines[0], err
+
+    return check

@@ -14,16 +14,6 @@ from montecarlo import PlaneStrip, TallySpec, Target, simulate
 QUICK = ["trace", "--sigma-s", "1", "--sigma-a", "0.3", "--grid=-2.25:2.25:9", "--quiet"]
 
 
-def _run(argv, capsys):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _one_line(code, out, err, word):
-    lines = err.strip().splitlines()
-    assert code == 2 and out == "" and len(lines) == 1 and word in lines[0], err
-
 
 @pytest.fixture()
 def no_simulate(monkeypatch):
@@ -39,22 +29,22 @@ def no_simulate(monkeypatch):
 
 
 @pytest.mark.parametrize("where", ["/proc/x.npz", "/proc/no/such/dir/x.npz"])
-def test_an_output_that_cannot_be_written_is_refused_before_tracing(where, capsys, no_simulate):
-    _one_line(*_run([*QUICK, "--photons", "6400", "--output", where], capsys), f"--output {where}")
+def test_an_output_that_cannot_be_written_is_refused_before_tracing(where, no_simulate, run_cli, one_line_error):
+    one_line_error(*run_cli([*QUICK, "--photons", "6400", "--output", where]), f"--output {where}")
 
 
-def test_an_output_that_is_a_directory_is_refused(tmp_path, capsys, no_simulate):
-    _one_line(*_run([*QUICK, "--photons", "6400", "--output", str(tmp_path)], capsys), "is a directory")
+def test_an_output_that_is_a_directory_is_refused(tmp_path, no_simulate, run_cli, one_line_error):
+    one_line_error(*run_cli([*QUICK, "--photons", "6400", "--output", str(tmp_path)]), "is a directory")
 
 
 @pytest.mark.parametrize("floor", ["2", "5"])
-def test_a_floor_no_bin_reaches_is_one_line_and_exit_2(floor, tmp_path, capsys):
+def test_a_floor_no_bin_reaches_is_one_line_and_exit_2(floor, tmp_path, run_cli, one_line_error):
     """--floor 5 is above 1/area of every bin (4 for 0.5 x 0.5): refused before tracing. --floor 2
     is not, but no bin of this medium comes near it: refused after the first round (a bound on
     a photon run; today it runs until killed)."""
-    code, out, err = _run([*QUICK, "--target-error", "0.05", "--floor", floor, "--output",
-                           str(tmp_path / "r.npz")], capsys)
-    _one_line(code, out, err, f"--floor {floor}")
+    code, out, err = run_cli([*QUICK, "--target-error", "0.05", "--floor", floor, "--output",
+                              str(tmp_path / "r.npz")])
+    one_line_error(code, out, err, f"--floor {floor}")
     assert "no bin" in err and not (tmp_path / "r.npz").exists()
 
 
@@ -67,16 +57,15 @@ def test_simulate_refuses_a_floor_no_bin_reaches():
         simulate(Medium(1.0, 0.3), 0.0, 6400, 1, tallies=spec, progress=False, target=Target(0.05, floor=2.0))
 
 
-def test_a_floor_some_bins_reach_still_runs(tmp_path, capsys):
+def test_a_floor_some_bins_reach_still_runs(tmp_path, run_cli):
     """A floor just below the brightest bin counts that bin: the run goes to its target."""
-    code, out, _ = _run([*QUICK, "--target-error", "0.05", "--floor", "0.2", "--output", str(tmp_path / "r.npz")],
-                        capsys)
+    code, out, _ = run_cli([*QUICK, "--target-error", "0.05", "--floor", "0.2", "--output", str(tmp_path / "r.npz")])
     assert code == 0 and out.startswith("target met")
 
 
 @pytest.mark.parametrize("photons", ["1e4", "10_000", "1.0e4"])
-def test_photons_as_users_type_them(photons, tmp_path, capsys):
-    code, out, _ = _run([*QUICK, "--photons", photons, "--output", str(tmp_path / "r.npz")], capsys)
+def test_photons_as_users_type_them(photons, tmp_path, run_cli):
+    code, out, _ = run_cli([*QUICK, "--photons", photons, "--output", str(tmp_path / "r.npz")])
     assert code == 0 and "10000 photons in" in out and "on 1 threads" not in out
 
 
@@ -91,12 +80,12 @@ def test_photons_as_users_type_them(photons, tmp_path, capsys):
     (["--photons", "6400", "--seed", "-2"], "--seed"),
     (["--photons", "6400", "--threads", "0"], "--threads"),
 ])
-def test_bad_options_are_named_as_typed(extra, word, tmp_path, capsys, no_simulate):
-    _one_line(*_run([*QUICK, *extra, "--output", str(tmp_path / "r.npz")], capsys), word)
+def test_bad_options_are_named_as_typed(extra, word, tmp_path, no_simulate, run_cli, one_line_error):
+    one_line_error(*run_cli([*QUICK, *extra, "--output", str(tmp_path / "r.npz")]), word)
 
 
-def test_one_thread_is_singular(tmp_path, capsys):
-    code, out, _ = _run([*QUICK, "--photons", "3200", "--threads", "1", "--output", str(tmp_path / "r.npz")], capsys)
+def test_one_thread_is_singular(tmp_path, run_cli):
+    code, out, _ = run_cli([*QUICK, "--photons", "3200", "--threads", "1", "--output", str(tmp_path / "r.npz")])
     assert code == 0 and " on 1 thread:" in out
 
 
@@ -108,26 +97,26 @@ def run_file(tmp_path, capsys):
     return path
 
 
-def test_profile_mc_names_what_the_run_has(run_file, capsys):
+def test_profile_mc_names_what_the_run_has(run_file, run_cli, one_line_error):
     """--tally offers the run's own tallies; plane_sector, which no trace option makes, is refused
     naming what the run has (today: 'tally must be one of energy, plane_nee, radial, total')."""
     for bad in ("plane_sector", "plane_strip"):
-        code, out, err = _run(["profile", "mc", "--run", str(run_file), "--tally", bad], capsys)
-        _one_line(code, out, err, f"--tally {bad}")
+        code, out, err = run_cli(["profile", "mc", "--run", str(run_file), "--tally", bad])
+        one_line_error(code, out, err, f"--tally {bad}")
         assert "it has plane_nee" in err and "energy" not in err and "total" not in err
 
 
-def test_profile_mc_run_of_the_wrong_kind(tmp_path, capsys):
+def test_profile_mc_run_of_the_wrong_kind(tmp_path, run_cli, one_line_error):
     (tmp_path / "file.csv").write_text("x,y,rd\n")
-    code, out, err = _run(["profile", "mc", "--run", str(tmp_path / "file.csv")], capsys)
-    _one_line(code, out, err, "--run")
+    code, out, err = run_cli(["profile", "mc", "--run", str(tmp_path / "file.csv")])
+    one_line_error(code, out, err, "--run")
     assert ".npz" in err and "file.csv.npz" not in err
-    code, out, err = _run(["profile", "mc", "--run", str(tmp_path / "none.npz")], capsys)
-    _one_line(code, out, err, "not found")
+    code, out, err = run_cli(["profile", "mc", "--run", str(tmp_path / "none.npz")])
+    one_line_error(code, out, err, "not found")
 
 
-def test_profile_mc_csv_says_it_holds_bin_averages(run_file, capsys):
-    code, out, _ = _run(["profile", "mc", "--run", str(run_file)], capsys)
+def test_profile_mc_csv_says_it_holds_bin_averages(run_file, run_cli):
+    code, out, _ = run_cli(["profile", "mc", "--run", str(run_file)])
     first, header = out.splitlines()[:2]
     assert code == 0 and first.startswith("# profile mc: bin averages") and header == "x,y,rd,rd_stderr"
     assert "bins=plane_nee" in first and "grid=-2.25:2.25:9" in first and "points=centres" in first
@@ -141,7 +130,7 @@ def test_a_closed_pipe_ends_quietly():
     assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
 
 
-def test_a_run_whose_cluster_lost_its_workers_says_what_was_saved(tmp_path, capsys, monkeypatch):
+def test_a_run_whose_cluster_lost_its_workers_says_what_was_saved(tmp_path, monkeypatch, run_cli):
     """The tracer's report of a cluster left with no worker (montecarlo.distributed.DaskRound.lost)
     becomes one line and exit code 1: the partial run's file, or that nothing was saved."""
     import dataclasses
@@ -160,7 +149,7 @@ def test_a_run_whose_cluster_lost_its_workers_says_what_was_saved(tmp_path, caps
 
     monkeypatch.setattr(sim, "simulate", lost_midway)
     path = tmp_path / "part.npz"
-    code, out, err = _run([*QUICK, "--photons", "3200", "--output", str(path)], capsys)
+    code, out, err = run_cli([*QUICK, "--photons", "3200", "--output", str(path)])
     lines = err.strip().splitlines()
     assert code == 1 and len(lines) == 1 and why in lines[0] and f"saved in {path}" in lines[0]
     assert " on 2 dask workers" in out and "(the cluster lost its workers: partial run)" in out
@@ -169,7 +158,7 @@ def test_a_run_whose_cluster_lost_its_workers_says_what_was_saved(tmp_path, caps
         raise WorkersLost(why)
 
     monkeypatch.setattr(sim, "simulate", lost_at_once)
-    code, out, err = _run([*QUICK, "--photons", "3200", "--output", str(tmp_path / "none.npz")], capsys)
+    code, out, err = run_cli([*QUICK, "--photons", "3200", "--output", str(tmp_path / "none.npz")])
     lines = err.strip().splitlines()
     assert code == 1 and len(lines) == 1 and why in lines[0] and "nothing was saved" in lines[0]
     assert not (tmp_path / "none.npz").exists()

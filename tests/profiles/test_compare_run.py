@@ -18,16 +18,6 @@ MEDIUM = ["--sigma-s", "2", "--sigma-a", "0.2", "--g", "0.5", "--eta", "1.3", "-
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def _run(argv, capsys):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _one_line(code, out, err, word):
-    lines = err.strip().splitlines()
-    assert code == 2 and out == "" and len(lines) == 1 and word in lines[0], err
-
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
@@ -37,12 +27,12 @@ def run(tmp_path_factory):
     return path
 
 
-def test_a_model_against_your_own_run(run, capsys):
+def test_a_model_against_your_own_run(run, run_cli):
     """The metrics are profiles.compare_model's on a Reference made of the run: its bins, its
     errors, its heavy-tail flags."""
     from profiles.cli import reference_of_run
 
-    code, out, _ = _run(["compare", "standard-dipole", "--run", str(run)], capsys)
+    code, out, _ = run_cli(["compare", "standard-dipole", "--run", str(run)])
     assert code == 0 and out.startswith(f"model standard-dipole on run {run}")
     ref = reference_of_run(run)
     c = profiles.compare_model(get_model("standard-dipole"), ref)
@@ -52,33 +42,33 @@ def test_a_model_against_your_own_run(run, capsys):
     assert not np.any(np.isfinite(c.rel_error[flagged]))
 
 
-def test_a_curve_against_your_own_run(run, tmp_path, capsys):
+def test_a_curve_against_your_own_run(run, tmp_path, capsys, run_cli):
     """The run's own profile mc dump is the run's bins: compared bin to bin, it agrees exactly."""
     dump = tmp_path / "own.csv"
     assert main(["profile", "mc", "--run", str(run), "--output", str(dump)]) == 0
-    code, out, _ = _run(["compare", "--csv", str(dump), "--run", str(run)], capsys)
+    code, out, _ = run_cli(["compare", "--csv", str(dump), "--run", str(run)])
     assert code == 0 and "bin to bin" in out and "RMS rel. error    0.00%" in out and "RMS z-score       0.00" in out
     # a model's dense point dump of the run's medium gives the model's own errors, within 0.5 points
     pts = tmp_path / "sd.csv"
     assert main(["profile", "standard-dipole", *MEDIUM, "--x", "-4.5:4.5:181", "--output", str(pts)]) == 0
     capsys.readouterr()
-    code, out, _ = _run(["compare", "--csv", str(pts), "--run", str(run)], capsys)
+    code, out, _ = run_cli(["compare", "--csv", str(pts), "--run", str(run)])
     got = float(re.search(r"RMS rel. error\s+([\d.]+)%", out).group(1))
-    _, own, _ = _run(["compare", "standard-dipole", "--run", str(run)], capsys)
+    _, own, _ = run_cli(["compare", "standard-dipole", "--run", str(run)])
     want = float(re.search(r"RMS rel. error\s+([\d.]+)%", own).group(1))
     assert code == 0 and abs(got - want) <= 0.5
 
 
 @pytest.mark.parametrize("against", ["scene", "run"])
-def test_plot_draws_the_panel(run, tmp_path, capsys, against):
+def test_plot_draws_the_panel(run, tmp_path, against, run_cli):
     where = ["--scene", "paper-sa0p1-t45-eta1"] if against == "scene" else ["--run", str(run)]
     png = tmp_path / "sub" / "panel.png"
-    code, out, _ = _run(["compare", "directional-dipole", *where, "--plot", str(png)], capsys)
+    code, out, _ = run_cli(["compare", "directional-dipole", *where, "--plot", str(png)])
     assert code == 0 and f"plot              {png}" in out
     assert png.read_bytes()[:8] == PNG and png.stat().st_size > 20_000
 
 
-def test_plot_of_a_curve_and_its_panel_data(run, tmp_path, capsys):
+def test_plot_of_a_curve_and_its_panel_data(run, tmp_path):
     """The panel shows the reference, its ±2σ band and flags, and the curve's per-bin errors."""
     from profiles.cli import reference_of_run
     from reports.compare_plot import panel_of
@@ -106,7 +96,7 @@ def radial_only(tmp_path_factory):
     return path
 
 
-def test_bad_files_and_mismatched_runs(run, radial_only, tmp_path, capsys):
+def test_bad_files_and_mismatched_runs(run, radial_only, tmp_path, run_cli, one_line_error):
     (tmp_path / "run.csv").write_text("x,y,rd\n")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     other = tmp_path / "other.csv"
@@ -124,4 +114,4 @@ def test_bad_files_and_mismatched_runs(run, radial_only, tmp_path, capsys):
         (["compare", "no-such-model", "--run", str(run)], "model"),
     ]
     for argv, word in cases:
-        _one_line(*_run(argv, capsys), word)
+        one_line_error(*run_cli(argv), word)

@@ -3,18 +3,7 @@ any rendering, and ``mc`` says at once, naming ``--light``, that it renders the 
 
 import pytest
 
-from bssrdf_ref.cli import main
 
-
-def _run(argv, capsys):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _one_line(code, out, err, word):
-    lines = err.strip().splitlines()
-    assert code == 2 and out == "" and len(lines) == 1 and word in lines[0], err
 
 
 @pytest.fixture()
@@ -27,14 +16,14 @@ def no_render(monkeypatch):
     monkeypatch.setattr(rc, "_render_one", rendered)
 
 
-def test_an_output_that_cannot_be_written_is_refused_before_rendering(capsys, no_render):
-    code, out, err = _run(["render", "standard-dipole", "--sigma-s", "1", "--sigma-a", "0.1", "--light", "disk:1",
-                           "--method", "quadrature", "--pixels", "8", "--output", "/proc/x.png"], capsys)
-    _one_line(code, out, err, "--output /proc/x.png")
+def test_an_output_that_cannot_be_written_is_refused_before_rendering(no_render, run_cli, one_line_error):
+    code, out, err = run_cli(["render", "standard-dipole", "--sigma-s", "1", "--sigma-a", "0.1", "--light", "disk:1",
+                              "--method", "quadrature", "--pixels", "8", "--output", "/proc/x.png"])
+    one_line_error(code, out, err, "--output /proc/x.png")
 
 
-def test_mc_with_sky_light_is_refused_naming_the_option(tmp_path, capsys, no_render):
-    code, out, err = _run(["render", "mc", "--sigma-s", "1", "--sigma-a", "0.1", "--light", "sky:1",
-                           "--output", str(tmp_path / "x.png")], capsys)
-    _one_line(code, out, err, "--light sky:1")
+def test_mc_with_sky_light_is_refused_naming_the_option(tmp_path, no_render, run_cli, one_line_error):
+    code, out, err = run_cli(["render", "mc", "--sigma-s", "1", "--sigma-a", "0.1", "--light", "sky:1",
+                              "--output", str(tmp_path / "x.png")])
+    one_line_error(code, out, err, "--light sky:1")
     assert "collimated disk" in err and "MODEL" in err
