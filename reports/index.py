@@ -19,7 +19,7 @@ _ORDER = ("paper", "accuracy-speed", "stability", "appearance", "summary", "rend
 _CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1500px;color:#222;line-height:1.4}
 h1{font-size:1.5em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
-figure{margin:1.2em 0}figcaption{font-size:.9em;color:#444;max-width:1100px}
+img{box-sizing:border-box}figure{margin:1.2em 0}figcaption{font-size:.9em;color:#444;max-width:1100px}
 .row{display:flex;gap:1.2em;align-items:flex-start}.row>a{flex:0 0 68%;min-width:0}
 .row img{display:block;width:100%;height:auto;border:1px solid #ddd}
 .side{flex:1 1 0;min-width:0;font-size:.85em}
@@ -102,7 +102,7 @@ def write_index(out_dir, sections: dict, data_dir: str = "", fresh: bool = False
     H = ["<!doctype html><html lang='en'><head><meta charset='utf-8'><title>bssrdf-ref reports</title>",
          f"<style>{_CSS}</style></head><body>",
          "<h1>bssrdf-ref: analytic BSSRDF models against the photon-traced half-space</h1>",
-         f"<p>Rd(x, y): exitance per unit area per unit incident power, specular excluded (DESIGN §1). Built {e(stamp)}"
+         f"<p>Rd(x, y): exitance per unit area per unit incident power, specular excluded (docs/design.md §1). Built {e(stamp)}"
          + (f" in {seconds:.0f} s" if seconds is not None else "")
          + (" from <b>fresh, small-budget traces</b>" if fresh else f" from the stored references in {e(data_dir)}")
          + ".</p>",

@@ -30,7 +30,9 @@ window.addEventListener('load', () => {
       beside: !!i.closest('.row')}));
   const sides = [...document.querySelectorAll('.side')].map(s => ({scroll: s.scrollHeight, client: s.clientHeight,
       overflow: getComputedStyle(s).overflowY}));
-  document.body.setAttribute('data-measured', JSON.stringify({imgs, sides, page: document.body.clientWidth}));
+  const root = document.documentElement;
+  document.body.setAttribute('data-measured', JSON.stringify({imgs, sides, page: document.body.clientWidth,
+      overflow_x: root.scrollWidth - root.clientWidth}));
 });
 </script>"""
 
@@ -78,6 +80,12 @@ def test_figures_fill_their_column(page):
 def test_text_beside_a_figure_needs_no_scroll_bar_of_its_own(page):
     for s in page["measured"]["sides"]:
         assert s["overflow"] == "visible" and s["scroll"] <= s["client"] + 1, s
+
+
+def test_the_page_does_not_scroll_sideways(page):
+    """Nothing is wider than the window (a bordered image at max-width 100% of content-box width
+    was 2 px too wide and made the whole page scroll sideways)."""
+    assert page["measured"]["overflow_x"] <= 0, page["measured"]["overflow_x"]
 
 
 def test_the_screenshot_is_the_page_at_its_width(page):
