@@ -102,7 +102,8 @@ def write_index(out_dir, sections: dict, data_dir: str = "", fresh: bool = False
     H = ["<!doctype html><html lang='en'><head><meta charset='utf-8'><title>bssrdf-ref reports</title>",
          f"<style>{_CSS}</style></head><body>",
          "<h1>bssrdf-ref: analytic BSSRDF models against the photon-traced half-space</h1>",
-         f"<p>Rd(x, y): exitance per unit area per unit incident power, specular excluded (docs/design.md §1). Built {e(stamp)}"
+         "<p>Rd(x, y): exitance per unit area per unit incident power, specular excluded (docs/design.md §1). "
+         f"Built {e(stamp)}"
          + (f" in {seconds:.0f} s" if seconds is not None else "")
          + (" from <b>fresh, small-budget traces</b>" if fresh else f" from the stored references in {e(data_dir)}")
          + ".</p>",
