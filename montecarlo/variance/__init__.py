@@ -14,7 +14,7 @@ Every technique is one module of this package and gives three things:
   (its key in :data:`TECHNIQUES`), ``resolve(medium, tallies) -> dict`` (the parameters for a
   scene, defaults filled in, ``ValueError`` naming a bad one), ``windows(medium, tallies,
   theta_i) -> WeightWindows`` (its weight windows, :mod:`montecarlo.variance.windows`), and
-  ``to_dict()`` / ``from_dict()``;
+  ``to_dict()`` / ``from_dict()`` from its base :class:`~montecarlo.variance.technique.Technique`;
 * **a kernel hook called at a named point** of the walk (:mod:`montecarlo.variance.hooks`):
   today the ``collision`` point, where the photon's window cell is looked up and
   :func:`~montecarlo.variance.windows.apply_window` splits or rouletttes it;

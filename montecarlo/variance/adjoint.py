@@ -41,6 +41,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
+from .technique import Technique
 from .windows import V_MESH, WeightWindows, WindowGenerator, register_mesh
 
 __all__ = ["AdjointWindows", "DepthLateral", "depth_lateral_cell", "dipole_green", "TECHNIQUE"]
@@ -66,7 +67,7 @@ def dipole_green(depth, rho, sigma_tr, zb):
 
 
 @dataclass(frozen=True)
-class AdjointWindows:
+class AdjointWindows(Technique):
     """FW-CADIS weight windows from the dipole adjoint (module docstring).
 
     Parameters (``None``: from the scene): ``nx``, ``ny``, ``nz`` mesh cells in x, |y| and depth;
@@ -123,16 +124,6 @@ class AdjointWindows:
     def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
         """The FW-CADIS windows for ``medium`` and ``tallies`` (module docstring)."""
         return fw_cadis_windows(medium, tallies, theta_i, **self.resolve(medium, tallies))
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "AdjointWindows":
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"adjoint options must be among {sorted(cls.__dataclass_fields__)}; got {sorted(unknown)}")
-        return cls(**d)
 
 
 @register_mesh

@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
+from .technique import Technique
 from .windows import V_MESH, WeightWindows, WindowGenerator, register_mesh
 
 __all__ = ["Splitting", "LateralLevels", "lateral_level", "lateral_windows", "TECHNIQUE"]
@@ -37,7 +38,7 @@ M_KAPPA, M_POWER, M_RHO0, M_RHOMAX, M_PLANE, M_MAXLEVEL = range(6)
 
 
 @dataclass(frozen=True)
-class Splitting:
+class Splitting(Technique):
     """Lateral splitting (weight windows) for far-field tallies.
 
     Defaults (``None``): rho0 = one transport mean free path 1/sigma_t'; rho_max = the largest
@@ -113,18 +114,6 @@ class Splitting:
     def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
         """The weight windows of this configuration for ``medium`` and ``tallies`` (the same at every ``theta_i``)."""
         return lateral_windows(**self.resolve(medium, tallies))
-
-    def to_dict(self) -> dict:
-        """The configuration as given (``None`` for a default), JSON-safe."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "Splitting":
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"splitting options must be among {sorted(cls.__dataclass_fields__)}; "
-                             f"got {sorted(unknown)}")
-        return cls(**d)
 
 
 def _max_level(v) -> int:
