@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
 import warnings
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
@@ -23,6 +22,7 @@ import numpy as np  # noqa: E402
 
 import profiles  # noqa: E402
 from bssrdf_ref.models import DomainWarning, all_models  # noqa: E402
+from bench_models import best_time as best  # noqa: E402  (benchmarks/ is the script's folder)
 from profiles.tolerances import in_domain  # noqa: E402
 
 
@@ -35,15 +35,6 @@ def fixed_rule(model, ref, nx: int = 8, ny: int = 4) -> np.ndarray:
     ys = 0.5 * ref.strip_width * ty
     vals = model.rd(sc.medium, xs[:, :, None], ys[None, None, :], sc.theta_i)
     return np.einsum("bij,i,j->b", vals, wx, wy) / 4.0
-
-
-def best(fn, repeats):
-    t = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        t = min(t, time.perf_counter() - t0)
-    return t
 
 
 def main(argv=None) -> int:
