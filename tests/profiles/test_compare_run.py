@@ -101,7 +101,7 @@ def test_bad_files_and_mismatched_runs(run, radial_only, tmp_path, run_cli, one_
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     other = tmp_path / "other.csv"
     other.write_text("# sigma_s=1 sigma_a=0.2 g=0.5 eta=1.3 theta_i=30\nx,y,rd\n"
-                     + "".join(f"{x!r},0,{np.exp(-abs(x))!r}\n" for x in np.linspace(-5, 5, 201).tolist()))
+                     + "".join(f"{x!r},0,{float(np.exp(-abs(x)))!r}\n" for x in np.linspace(-5, 5, 201).tolist()))
     cases = [
         (["compare", "burley", "--run", str(tmp_path / "none.npz")], "--run"),
         (["compare", "burley", "--run", str(tmp_path / "run.csv")], ".npz"),
