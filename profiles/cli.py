@@ -96,7 +96,8 @@ def _compare_model(name: str, ref, run=None) -> CompareOutcome:
     from .compare import compare_model, model_curve, reference_order
 
     model = get_model(name)
-    c = compare_model(model, ref)
+    curve = model_curve(model, ref)
+    c = compare_model(model, ref, curve=curve)
     _require_bins(c, ref, run)
     total = "n/a" if c.total_rel_error is None else f"{signed(100 * c.total_rel_error, 2)}%"
     print(f"model {model.name} {_against(ref, run)}")
@@ -108,7 +109,7 @@ def _compare_model(name: str, ref, run=None) -> CompareOutcome:
     e = ref.x_edges
     x_line = np.linspace(e[0], e[-1], 40 * (e.size - 1) + 1)
     sc = ref.scene
-    return CompareOutcome(ref, model.name, model.label, True, model_curve(model, ref), c, None, x_line,
+    return CompareOutcome(ref, model.name, model.label, True, curve, c, None, x_line,
                           np.asarray(model.rd(sc.medium, x_line, 0.0, sc.theta_i), dtype=float))
 
 

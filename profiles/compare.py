@@ -115,10 +115,11 @@ def reference_order(model) -> str:
     return "single" if model.orders == "single" else "all"
 
 
-def compare_model(model, reference: Reference, with_total: bool = True, **kwargs) -> Comparison:
+def compare_model(model, reference: Reference, with_total: bool = True, curve=None, **kwargs) -> Comparison:
     """:func:`compare` of a model's bin-averaged curve and total against the reference view of
     :func:`reference_order`, timing one point-wise profile on the bin centres (the cost a user
-    pays for the curve). ``with_total=False`` skips the total where it needs a plane integral."""
+    pays for the curve). ``with_total=False`` skips the total where it needs a plane integral;
+    ``curve`` is the model's :func:`model_curve` on this reference where the caller has it."""
     sc = reference.scene
     model.rd(sc.medium, reference.x, 0.0, sc.theta_i)  # warm up (compilation, caches)
     t0 = time.perf_counter()
@@ -126,5 +127,6 @@ def compare_model(model, reference: Reference, with_total: bool = True, **kwargs
     seconds = time.perf_counter() - t0
     kwargs.setdefault("order", reference_order(model))
     total = model_total(model, reference) if (with_total or model.has_total) else None
-    curve = model_curve(model, reference, order=kwargs["order"])
+    if curve is None:
+        curve = model_curve(model, reference, order=kwargs["order"])
     return compare(curve, reference, total=total, seconds=seconds, **kwargs)
