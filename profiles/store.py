@@ -123,15 +123,25 @@ def _comparable_target(want: dict | None, have: dict | None) -> dict | None:
     return {k: v for k, v in want.items() if k != "total_error"}
 
 
+def _variance_matches(sc: Scene, res: Result) -> bool:
+    """Whether the stored run's variance record is the one the scene's run makes now
+    (:func:`montecarlo.variance.record_matches`: its windows compared by value with the run's
+    stored first-round window, so that a reference stays current on a machine whose ``exp``
+    differs in the last bit)."""
+    rec = _variance.recorded(res.options)
+    window = None if rec is None else _variance.first_stored_window(res.stats, res.arrays, rec.get("windows"))
+    return _variance.record_matches(sc.variance, sc.medium, sc.tally_spec(), sc.theta_i, rec, window)
+
+
 def _check_matches(sc: Scene, res: Result, path: Path) -> None:
     target = sc.target()
     want = {"medium": sc.medium.as_dict(), "theta_i": sc.theta_i, "seed": sc.seed,
             "tallies": sc.tally_spec().to_dict(), "batches": sc.batches,
             "target": _comparable_target(None if target is None else target.inputs(), res.options.get("target")),
-            "variance": sc.expected_variance()}
+            "variance": True}
     have = {"medium": res.medium.as_dict(), "theta_i": res.theta_i, "seed": res.seed,
             "tallies": res.tallies.to_dict(), "batches": res.options.get("batches"),
-            "target": res.options.get("target"), "variance": _variance.recorded(res.options)}
+            "target": res.options.get("target"), "variance": _variance_matches(sc, res)}
     if target is None or sc.photons is not None:
         want["photons"], have["photons"] = sc.photons, res.photons_requested
     diff = [k for k in want if want[k] != have[k]]

@@ -80,7 +80,7 @@ from .windows import GUIDE_SLOTS, V_GUIDE, WeightWindows, WindowGenerator, off_v
 
 __all__ = ["TECHNIQUES", "Splitting", "AdjointWindows", "DwivediWalk", "PilotWindows", "StoredWindows", "WeightWindows",
            "WindowGenerator", "configuration", "record", "prepare", "setup", "shapes", "window_arrays", "window_stats",
-           "stored_windows", "recorded", "parse", "kernel_modules", "mesh_types", "names", "off_vector"]
+           "stored_windows", "first_stored_window", "record_matches", "recorded", "parse", "kernel_modules", "mesh_types", "names", "off_vector"]
 
 #: the techniques by name: name -> module (its ``TECHNIQUE`` is the configuration class)
 TECHNIQUES = {"splitting": splitting, "adjoint": adjoint, "dwivedi": dwivedi, "pilot": pilot, "stored": stored}
@@ -149,8 +149,41 @@ def prepare(variance, medium, tallies, theta_i: float = 0.0) -> tuple[dict | Non
 
 
 def record(variance, medium, tallies, theta_i: float = 0.0) -> dict | None:
-    """What a run with this ``variance=`` argument records (:func:`prepare`'s first part)."""
-    return prepare(variance, medium, tallies, theta_i)[0]
+    """What a run with this ``variance=`` argument records (:func:`setup`'s second part)."""
+    return setup(variance, medium, tallies, theta_i)[1]
+
+
+def record_matches(variance, medium, tallies, theta_i: float, stored: dict | None, stored_window=None) -> bool:
+    """Whether a stored run's variance record ``stored`` is what a run with this ``variance=``
+    argument records now (:func:`record`), judged without the windows' digest where the run's
+    first-round window is at hand (``stored_window``, :func:`first_stored_window`): its name and
+    resolved parameters equal, and its windows :meth:`~WeightWindows.close_to` the ones computed
+    now. The digest hashes every bit of the bounds, and the bounds' last bits depend on the
+    machine's ``exp`` (another libm, numpy's AVX-512 loops): a digest compared across machines
+    would make every stored reference stale on some of them. Without ``stored_window``, the
+    digests are compared."""
+    cfg = configuration(variance)
+    if cfg is None or stored is None:
+        return cfg is None and stored is None
+    params = cfg.resolve(medium, tallies)
+    if {"method": cfg.name, **params} != {k: v for k, v in stored.items() if k != "windows"}:
+        return False
+    ww = cfg.windows(medium, tallies, theta_i)
+    if ww is None or "windows" not in stored:
+        return ww is None and "windows" not in stored
+    if stored_window is not None:
+        return ww.close_to(stored_window)
+    return ww.digest() == stored["windows"]
+
+
+def first_stored_window(stats: dict, arrays: dict, digest: str | None):
+    """The window a stored run's first round ran with, when the run file keeps it under the
+    recorded ``digest`` (else None). Its arrays are not hashed again here (:func:`stored_windows`
+    does that): this is the cheap read of the staleness check, :func:`record_matches`."""
+    recs = stats.get("windows") or []
+    if digest is None or not recs or recs[0].get("digest") != digest or 0 not in recs[0].get("rounds", ()):
+        return None
+    return _window_from_arrays(recs[0], arrays, 0)
 
 
 def recorded(options: dict) -> dict | None:
@@ -235,16 +268,21 @@ def window_stats(used: list) -> list:
     return out
 
 
+def _window_from_arrays(rec: dict, arrays: dict, i: int) -> WeightWindows:
+    """Window ``i`` of a run file from its record in ``stats["windows"]`` and its arrays."""
+    d = {k: v for k, v in rec.items() if k not in ("rounds", "digest", "upper_bound_ratio")}
+    d["lower_bounds"] = lower = np.asarray(arrays[f"windows/{i}/lower_bounds"], dtype=np.float64)
+    ratio = rec.get("upper_bound_ratio")
+    d["upper_bounds"] = arrays[f"windows/{i}/upper_bounds"] if ratio is None else lower * ratio
+    return WeightWindows.from_dict(d, mesh_types())
+
+
 def stored_windows(stats: dict, arrays: dict) -> list:
     """[(rounds, WeightWindows)] of a stored run (inverse of :func:`window_arrays` and
     :func:`window_stats`); ``ValueError`` when a window's arrays do not give its digest."""
     out = []
     for i, rec in enumerate(stats.get("windows", [])):
-        d = {k: v for k, v in rec.items() if k not in ("rounds", "digest", "upper_bound_ratio")}
-        d["lower_bounds"] = lower = np.asarray(arrays[f"windows/{i}/lower_bounds"], dtype=np.float64)
-        ratio = rec.get("upper_bound_ratio")
-        d["upper_bounds"] = arrays[f"windows/{i}/upper_bounds"] if ratio is None else lower * ratio
-        ww = WeightWindows.from_dict(d, mesh_types())
+        ww = _window_from_arrays(rec, arrays, i)
         if ww.digest() != rec["digest"]:
             raise ValueError(f"stored windows {i}: the arrays do not match the recorded digest {rec['digest']}")
         out.append((list(rec["rounds"]), ww))

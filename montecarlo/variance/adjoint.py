@@ -146,12 +146,17 @@ class DepthLateral:
     def n_cells(self) -> int:
         return self.nx * self.ny * self.nz
 
-    def centres(self):
-        """(x, |y|, depth) cell centres, each of shape (nx, ny, nz)."""
+    def axes(self):
+        """(x, |y|, depth) of the cell centres along each axis, shaped (nx, 1, 1), (1, ny, 1) and
+        (1, 1, nz) to broadcast to the mesh."""
         x = self.x0 + (np.arange(self.nx) + 0.5) * (self.x1 - self.x0) / self.nx
         y = (np.arange(self.ny) + 0.5) * self.y_max / self.ny
         d = (np.arange(self.nz) + 0.5) * self.depth_max / self.nz
-        return np.meshgrid(x, y, d, indexing="ij")
+        return x[:, None, None], y[None, :, None], d[None, None, :]
+
+    def centres(self):
+        """(x, |y|, depth) cell centres, each of shape (nx, ny, nz)."""
+        return np.broadcast_arrays(*self.axes())
 
     def parameters(self) -> list[float]:
         return [self.x0, self.nx / (self.x1 - self.x0), float(self.nx), self.ny / self.y_max, float(self.ny),
@@ -165,6 +170,31 @@ class DepthLateral:
         return cls(**{k: v for k, v in d.items() if k != "kind"})
 
 
+_BINS_AT_ONCE = 8
+
+
+def _dipole_pole(depth, rho2, sigma_tr):
+    """One pole of :func:`dipole_green` times 4π, from the squared lateral distance ``rho2``."""
+    r2 = rho2 + depth * depth
+    r = np.sqrt(r2)
+    return depth * (1 + sigma_tr * r) * np.exp(-sigma_tr * r) / (r2 * r)
+
+
+def _bin_sum(x, y, d, bins_x, weights, sigma_tr, zb):
+    """Σ_b weights_b G(d, ρ_b), ρ_b² = (x - x_b)² + y², for ``x``, ``y``, ``d`` broadcast
+    together; ρ² is formed on the broadcast of ``x`` and ``y`` alone, so a mesh whose depth is its
+    own axis forms it once per lateral cell."""
+    xb = np.asarray(bins_x, dtype=np.float64).reshape((-1,) + (1,) * np.ndim(x))
+    w = np.asarray(weights, dtype=np.float64).reshape(xb.shape)
+    dd = np.maximum(d, 1e-6)
+    out = 0.0
+    for k in range(0, len(xb), _BINS_AT_ONCE):  # a block of bins at a time: temporaries that stay in cache
+        rho2 = (x - xb[k:k + _BINS_AT_ONCE]) ** 2 + y * y
+        g = _dipole_pole(dd, rho2, sigma_tr) + _dipole_pole(dd + 2.0 * zb, rho2, sigma_tr)
+        out = out + np.sum(g * w[k:k + _BINS_AT_ONCE], axis=0)
+    return out / (4 * math.pi)
+
+
 def importance(medium, theta_i, mesh: DepthLateral, bins_x, total_weight) -> tuple[np.ndarray, float]:
     """(φ† on the mesh's cell centres, the source importance R) of the module docstring."""
     st = math.sin(math.radians(theta_i)) / medium.eta
@@ -174,17 +204,15 @@ def importance(medium, theta_i, mesh: DepthLateral, bins_x, total_weight) -> tup
     ell = medium.mean_free_path
 
     def phi(x, y, d):
-        out = np.zeros(np.broadcast(x, y, d).shape)
-        for xb, rb in zip(bins_x, r_hat):
-            out += dipole_green(d, np.hypot(x - xb, y), sig_tr, zb) / rb
+        out = _bin_sum(x, y, d, bins_x, 1.0 / r_hat, sig_tr, zb)
         if total_weight > 0:
-            out += total_weight * 0.5 * (np.exp(-sig_tr * d) + np.exp(-sig_tr * (d + 2 * zb))) / t_hat
-        return out
+            out = out + total_weight * 0.5 * (np.exp(-sig_tr * d) + np.exp(-sig_tr * (d + 2 * zb))) / t_hat
+        return np.broadcast_to(out, np.broadcast(x, y, d).shape)
 
     r_hat = dipole_green(ct * ell, np.abs(np.asarray(bins_x) - st * ell), sig_tr, zb)
     t_hat = 0.5 * (np.exp(-sig_tr * ct * ell) + np.exp(-sig_tr * (ct * ell + 2 * zb)))
-    x, y, d = mesh.centres()
-    adj = phi(x, y, d)
+    x, y, d = mesh.axes()
+    adj = np.array(phi(x, y, d))
     s = (np.arange(256) + 0.5) * (12.0 / medium.sigma_t) / 256  # the first-collision density along ω12
     q = medium.sigma_t * np.exp(-medium.sigma_t * s) * (12.0 / medium.sigma_t) / 256
     source = float(np.sum(q * phi(s * st, 0.0 * s, s * ct)) / np.sum(q))

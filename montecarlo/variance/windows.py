@@ -223,6 +223,19 @@ class WeightWindows:
     def __hash__(self):
         return hash(self.digest())
 
+    def close_to(self, other, rtol: float = 1e-9) -> bool:
+        """The same windows but for floating-point rounding: equal mesh, survival ratio and caps,
+        and every bound within ``rtol`` of the other's. Windows computed from the same formula
+        on another machine (another libm, numpy's AVX-512 ``exp``) differ in the last bits, so
+        their digests differ while this holds; a changed importance moves bounds by far more."""
+        if not isinstance(other, WeightWindows):
+            return False
+        same = (self.mesh.to_dict() == other.mesh.to_dict() and self.survival_ratio == other.survival_ratio
+                and self.max_split == other.max_split and self.max_stack == other.max_stack
+                and self.max_tracks == other.max_tracks)
+        return bool(same and np.allclose(self.lower_bounds, other.lower_bounds, rtol=rtol, atol=0.0)
+                    and np.allclose(self.upper_bounds, other.upper_bounds, rtol=rtol, atol=0.0))
+
     def digest(self) -> str:
         """First 16 hex digits of the SHA-256 of the canonical JSON of :meth:`to_dict`."""
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]

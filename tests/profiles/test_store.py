@@ -207,6 +207,62 @@ def test_a_total_target_judges_older_references_instead_of_tracing_them_again(tm
         scenes_mod._load.cache_clear()
 
 
+ADJOINT = TINY.replace("[scene.tiny-a]", "[scene.tiny-w]\nvariance = \"adjoint\"\nregime = \"oblique\"\ntheta_i = 30.0\n"
+                       "photons = 3200\nmedium = { sigma_s = 1.0, sigma_a = 0.1, g = 0.0, eta = 1.0 }\n\n[scene.tiny-a]")
+
+
+def test_a_reference_with_windows_stays_current_where_exp_differs_in_the_last_bit(tmp_path, monkeypatch):
+    """The staleness check compares a run's windows by value, not by the digest of their bits: the
+    windows' last bits depend on the machine's ``exp`` (numpy's AVX-512 loops differ from libm by an
+    ulp), and a reference must not read as stale on such a machine. Each pole of the dipole adjoint
+    scaled by 1 + 4 ulp changes the digest and keeps the reference; scaled by 1 + 1e-6 (an
+    importance that changed), the reference is stale."""
+    from montecarlo.variance import adjoint
+    cat = tmp_path / "scenes.toml"
+    cat.write_text(ADJOINT)
+    monkeypatch.setattr(scenes_mod, "CATALOGUE", cat)
+    scenes_mod._load.cache_clear()
+    data = tmp_path / "data"
+    try:
+        profiles.regenerate(["tiny-w"], data_dir=data, progress=False, log=lambda s: None)
+        ref = profiles.load("tiny-w", data)
+        digest = ref.result.options["variance"]["windows"]
+        sc = ref.scene
+        pole = adjoint._dipole_pole
+        for scale, stale in ((1 + 4 * 2.0 ** -52, False), (1 + 1e-6, True)):
+            monkeypatch.setattr(adjoint, "_dipole_pole", lambda *a, s=scale: pole(*a) * s)
+            assert variance.record(sc.variance, sc.medium, sc.tally_spec(), sc.theta_i)["windows"] != digest
+            if stale:
+                with pytest.raises(ValueError, match="does not match scene 'tiny-w'.*variance"):
+                    profiles.load("tiny-w", data)
+            else:
+                assert profiles.load("tiny-w", data).result.options["variance"]["windows"] == digest
+        monkeypatch.setattr(adjoint, "_dipole_pole", pole)
+        assert profiles.load("tiny-w", data) is not None
+    finally:
+        scenes_mod._load.cache_clear()
+
+
+def test_windows_close_to_tells_rounding_from_a_change():
+    """``WeightWindows.close_to``: equal up to rtol in every bound and equal in the rest."""
+    from bssrdf_ref import Medium
+    from montecarlo import TallySpec
+    ww = variance.configuration("adjoint").windows(Medium(1.0, 0.1), TallySpec.default(), 30.0)
+    same = variance.WeightWindows(ww.mesh, ww.lower_bounds * (1 + 2e-16), upper_bound_ratio=4.0,
+                                  max_split=ww.max_split, max_stack=ww.max_stack, max_tracks=ww.max_tracks)
+    assert same.digest() != ww.digest() and ww.close_to(same) and same.close_to(ww)
+    one_cell = ww.lower_bounds.copy()
+    one_cell[7] *= 1.001
+    for other in (variance.WeightWindows(ww.mesh, one_cell, upper_bound_ratio=4.0, max_split=ww.max_split,
+                                         max_stack=ww.max_stack, max_tracks=ww.max_tracks),
+                  variance.WeightWindows(ww.mesh, ww.lower_bounds, upper_bound_ratio=4.0, max_split=ww.max_split,
+                                         max_stack=ww.max_stack, max_tracks=ww.max_tracks + 1),
+                  variance.WeightWindows(ww.mesh, ww.lower_bounds, upper_bound_ratio=3.0, max_split=ww.max_split,
+                                         max_stack=ww.max_stack, max_tracks=ww.max_tracks)):
+        assert not ww.close_to(other)
+    assert not ww.close_to("windows")
+
+
 def test_the_catalogue_asks_every_target_scene_for_its_total():
     """The catalogue-wide default: 0.2% on every total."""
     cat = profiles.scenes()
