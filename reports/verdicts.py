@@ -132,11 +132,15 @@ def curve_agreement(old: dict, new: dict, resolved: float = 0.1) -> dict:
     (rd_new - rd_old) / sqrt(err_new² + err_old²) over the bins both resolve (relative standard
     error below ``resolved`` in both, flagged bins included) and of the totals, with the degrees of
     freedom. Two unbiased estimators of the same scene give chi-square/dof near 1 (independent runs;
-    a shared seed with different techniques correlates them a little, which lowers it)."""
+    a shared seed with different techniques correlates them a little, which lowers it). A scene
+    whose curve and total are the same in both (not traced again) is left out: it has nothing to
+    compare, and its zeros would pull the chi-square down."""
     out = {}
     for name, b in new.get("curves", {}).items():
         a = old.get("curves", {}).get(name)
         if a is None or a["x"] != b["x"]:
+            continue
+        if a["rd"] == b["rd"] and a["err"] == b["err"] and a["total"] == b["total"]:
             continue
         r = out.setdefault(b["regime"], {"chi2": 0.0, "dof": 0, "scenes": 0, "total_chi2": 0.0, "worst": (0.0, "")})
         ra, rb = np.asarray(a["rd"]), np.asarray(b["rd"])
@@ -185,7 +189,7 @@ def changes_markdown(old: dict, new: dict) -> str:
              f"| tracing time of the catalogue | {p['minutes']:.1f} min | {q['minutes']:.1f} min |", "",
              "## The references before against after, per regime", "",
              "Chi-square of the differences over the bins both resolve (relative standard error < 10% in "
-             "both, flagged bins included) and of the totals (one per scene).", "",
+             "both, flagged bins included) and of the totals (one per scene), over the scenes traced again.", "",
              "| regime | scenes | bins | chi-square/dof (bins) | worst bin abs(z) | chi-square/dof (totals) |",
              "|---|---|---|---|---|---|"]
     agree = curve_agreement(old, new)

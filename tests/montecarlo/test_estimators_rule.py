@@ -1,6 +1,8 @@
-"""montecarlo.estimators.choose against the measured table of window techniques
-(benchmarks/estimators.md, "Window techniques measured again"): the table records what the rule
-picks, and on every measured scene the pick holds the issue's floor and is near the best measured.
+"""montecarlo.estimators.choose against the measured tables of window techniques
+(benchmarks/estimators.md, "Window techniques measured again", fixed time against lateral
+splitting, and "Dwivedi walk in target runs", each scene to its own target): the tables record
+what the rule picks, and on every measured scene the pick holds the issue's floor and is near the
+best measured.
 
 The figures are those of the benchmark run, not of this test (no tracing here): the test fails
 when the rule changes without the table, or when a rule does worse on the measured scenes than
@@ -16,6 +18,7 @@ from montecarlo.estimators import choose
 
 TABLE = Path(__file__).resolve().parents[2] / "benchmarks" / "estimators.md"
 SECTION = "## Window techniques measured again"
+TARGET_SECTION = "## Dwivedi walk in target runs"
 #: the issue's floor: never below 0.8x the FOM of today's rule (lateral splitting)
 FLOOR = 0.8
 #: a short run's worst-bin FOM is uncertain by about a factor 2 (benchmarks/estimators.md); the
@@ -39,15 +42,37 @@ def _rows() -> dict:
     return out
 
 
+def _target_rows() -> dict:
+    """{scene: {technique: FOM in a target run / the first technique's, "choose": the pick
+    recorded}} of the target-run table (benchmarks/estimators.md, :data:`TARGET_SECTION`)."""
+    text = TABLE.read_text().split(TARGET_SECTION, 1)[1].split("\n## ", 1)[0]
+    first = text[text.index("\n|"):].split("\n\n", 1)[0]  # the section's first table
+    lines = [ln for ln in first.splitlines() if ln.startswith("|")]
+    cols = [c.strip() for c in lines[0].strip("|").split("|")]
+    out = {}
+    for ln in lines[2:]:
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        first, second = (t.strip() for t in cells[cols.index("techniques")].split(","))
+        ratio = float(cells[cols.index("FOM second / first")].rstrip("x"))
+        out[cells[0]] = {first: 1.0, second: ratio, "choose": cells[cols.index("choose")]}
+    return out
+
+
 def _pick(name: str) -> str:
     sc = profiles.scene(name)
     return choose(sc.medium, sc.theta_i, r_max=sc.target().r_max)["variance"]
 
 
 def _holds(rows: dict, pick) -> list[str]:
+    """Where ``pick`` is below the floor or not near the best; a scene whose pick the table did
+    not measure is judged by the target-run table (:func:`test_the_rule_is_the_faster_to_the_target`)."""
     bad = []
     for name, row in rows.items():
         fom = {k: v for k, v in row.items() if k != "choose"}
+        if pick(name) not in fom:
+            if name not in _target_rows():
+                bad.append(f"{name}: {pick(name)} measured in neither table")
+            continue
         got = fom[pick(name)]
         if got < FLOOR or got * NEAR_BEST < max(fom.values()):
             bad.append(f"{name}: {pick(name)} {got:.2f}x (best {max(fom.values()):.2f}x)")
@@ -71,3 +96,33 @@ def test_one_technique_everywhere_fails_the_same_criteria(technique):
     measured scenes (pilot windows everywhere would pass; the rule keeps the dipole's where
     diffusion holds, whose windows are known before the run)."""
     assert _holds(_rows(), lambda name: technique) != []
+
+
+def test_the_target_run_table_records_the_rule():
+    rows = _target_rows()
+    assert len(rows) >= 15
+    assert {"adjoint", "dwivedi", "pilot"} <= {t for r in rows.values() for t in r if t != "choose"}
+    for name, row in rows.items():
+        assert row["choose"] == _pick(name), name
+
+
+def _target_holds(rows: dict, pick) -> list[str]:
+    """Target runs (one each, the scene's own target and time limit): the pick is within
+    :data:`NEAR_BEST` (a single run's noise) of the better technique measured on the row."""
+    bad = []
+    for name, row in rows.items():
+        fom = {k: v for k, v in row.items() if k != "choose"}
+        if pick(name) in fom and fom[pick(name)] * NEAR_BEST < max(fom.values()):
+            bad.append(f"{name}: {pick(name)} {fom[pick(name)]:.2f}x of the first (best {max(fom.values()):.2f}x)")
+    return bad
+
+
+def test_the_rule_is_the_faster_to_the_target():
+    assert _target_holds(_target_rows(), _pick) == []
+
+
+@pytest.mark.parametrize("technique", ["adjoint", "dwivedi"])
+def test_one_window_technique_everywhere_fails_the_target_runs(technique):
+    """The Dwivedi walk everywhere, or the adjoint windows alone everywhere, fails on the
+    target runs: each is measured behind the other by more than the floor on some scene."""
+    assert _target_holds(_target_rows(), lambda name: technique) != []

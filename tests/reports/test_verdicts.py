@@ -72,3 +72,4 @@ def test_curve_agreement_is_the_chi_square_of_the_differences():
     rough = _curves()
     rough["s"]["err"][3] = 0.2 * rough["s"]["rd"][3]
     assert verdicts.curve_agreement(base, {"curves": rough})["oblique"]["dof"] == 19
+    assert verdicts.curve_agreement(base, {"curves": _curves()}) == {}  # not traced again: nothing to compare
