@@ -73,7 +73,8 @@ def choose_variance(medium: Medium, theta_i: float) -> tuple[str, str]:
                            f"g < {PILOT_FROM_G:g}")
     if a < PILOT_BELOW_ALBEDO:
         return "pilot", f"pilot windows: α' < {PILOT_BELOW_ALBEDO:g}, where the dipole adjoint is poor"
-    return "adjoint", f"dipole adjoint windows: α' >= {PILOT_BELOW_ALBEDO:g}, θi < 75°, g < 0.5"
+    return "adjoint", (f"dipole adjoint windows: α' >= {PILOT_BELOW_ALBEDO:g}, θi < {PILOT_FROM_THETA:g}°, "
+                       f"g < {PILOT_FROM_G:g}")
 
 
 def choose(medium: Medium, theta_i: float, r_max: float | None = None) -> dict:

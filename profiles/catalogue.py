@@ -77,10 +77,6 @@ class Scene:
         """Keyword arguments of :func:`montecarlo.simulate` for this scene (besides the tallies)."""
         return {"batches": self.batches, "target": self.target(), "variance": self.variance}
 
-    def expected_variance(self) -> dict | None:
-        """The variance record a run of this scene makes (:func:`montecarlo.variance.record`; None when off)."""
-        return _variance.record(self.variance, self.medium, self.tally_spec(), self.theta_i)
-
     @property
     def length_scale(self) -> float:
         """Grid unit in the medium's length unit: ℓ = 1/σt' for ``mfp``, 1 for ``length``."""

@@ -59,11 +59,15 @@ def _boundary_a(eta: float) -> float:
 def dipole_green(depth, rho, sigma_tr, zb):
     """Exitance at lateral distance ``rho`` from a unit point source at ``depth`` (module docstring)."""
     d = np.maximum(depth, 1e-6)
-    zv = d + 2.0 * zb
-    r1 = np.sqrt(rho * rho + d * d)
-    r2 = np.sqrt(rho * rho + zv * zv)
-    return (d * (1 + sigma_tr * r1) * np.exp(-sigma_tr * r1) / r1 ** 3
-            + zv * (1 + sigma_tr * r2) * np.exp(-sigma_tr * r2) / r2 ** 3) / (4 * math.pi)
+    rho2 = rho * rho
+    return (_dipole_pole(d, rho2, sigma_tr) + _dipole_pole(d + 2.0 * zb, rho2, sigma_tr)) / (4 * math.pi)
+
+
+def _dipole_pole(depth, rho2, sigma_tr):
+    """One pole of :func:`dipole_green` times 4π, from the squared lateral distance ``rho2``."""
+    r2 = rho2 + depth * depth
+    r = np.sqrt(r2)
+    return depth * (1 + sigma_tr * r) * np.exp(-sigma_tr * r) / (r2 * r)
 
 
 @dataclass(frozen=True)
@@ -173,26 +177,17 @@ class DepthLateral:
 _BINS_AT_ONCE = 8
 
 
-def _dipole_pole(depth, rho2, sigma_tr):
-    """One pole of :func:`dipole_green` times 4π, from the squared lateral distance ``rho2``."""
-    r2 = rho2 + depth * depth
-    r = np.sqrt(r2)
-    return depth * (1 + sigma_tr * r) * np.exp(-sigma_tr * r) / (r2 * r)
-
-
 def _bin_sum(x, y, d, bins_x, weights, sigma_tr, zb):
-    """Σ_b weights_b G(d, ρ_b), ρ_b² = (x - x_b)² + y², for ``x``, ``y``, ``d`` broadcast
-    together; ρ² is formed on the broadcast of ``x`` and ``y`` alone, so a mesh whose depth is its
-    own axis forms it once per lateral cell."""
+    """Σ_b weights_b G(d, ρ_b) (:func:`dipole_green`), ρ_b = sqrt((x - x_b)² + y²), for ``x``, ``y``,
+    ``d`` broadcast together; ρ² is formed on the broadcast of ``x`` and ``y`` alone, so a mesh whose
+    depth is its own axis forms it once per lateral cell."""
     xb = np.asarray(bins_x, dtype=np.float64).reshape((-1,) + (1,) * np.ndim(x))
     w = np.asarray(weights, dtype=np.float64).reshape(xb.shape)
-    dd = np.maximum(d, 1e-6)
     out = 0.0
     for k in range(0, len(xb), _BINS_AT_ONCE):  # a block of bins at a time: temporaries that stay in cache
-        rho2 = (x - xb[k:k + _BINS_AT_ONCE]) ** 2 + y * y
-        g = _dipole_pole(dd, rho2, sigma_tr) + _dipole_pole(dd + 2.0 * zb, rho2, sigma_tr)
-        out = out + np.sum(g * w[k:k + _BINS_AT_ONCE], axis=0)
-    return out / (4 * math.pi)
+        rho = np.sqrt((x - xb[k:k + _BINS_AT_ONCE]) ** 2 + y * y)
+        out = out + np.sum(dipole_green(d, rho, sigma_tr, zb) * w[k:k + _BINS_AT_ONCE], axis=0)
+    return out
 
 
 def importance(medium, theta_i, mesh: DepthLateral, bins_x, total_weight) -> tuple[np.ndarray, float]:
@@ -207,12 +202,12 @@ def importance(medium, theta_i, mesh: DepthLateral, bins_x, total_weight) -> tup
         out = _bin_sum(x, y, d, bins_x, 1.0 / r_hat, sig_tr, zb)
         if total_weight > 0:
             out = out + total_weight * 0.5 * (np.exp(-sig_tr * d) + np.exp(-sig_tr * (d + 2 * zb))) / t_hat
-        return np.broadcast_to(out, np.broadcast(x, y, d).shape)
+        return out
 
     r_hat = dipole_green(ct * ell, np.abs(np.asarray(bins_x) - st * ell), sig_tr, zb)
     t_hat = 0.5 * (np.exp(-sig_tr * ct * ell) + np.exp(-sig_tr * (ct * ell + 2 * zb)))
     x, y, d = mesh.axes()
-    adj = np.array(phi(x, y, d))
+    adj = phi(x, y, d)
     s = (np.arange(256) + 0.5) * (12.0 / medium.sigma_t) / 256  # the first-collision density along ω12
     q = medium.sigma_t * np.exp(-medium.sigma_t * s) * (12.0 / medium.sigma_t) / 256
     source = float(np.sum(q * phi(s * st, 0.0 * s, s * ct)) / np.sum(q))

@@ -26,14 +26,19 @@ FLOOR = 0.8
 NEAR_BEST = 4.0
 
 
+def _table(section: str) -> tuple[list, list]:
+    """(column names, rows of cells) of the first table under ``section`` in :data:`TABLE`."""
+    text = TABLE.read_text().split(section, 1)[1].split("\n## ", 1)[0]
+    first = text[text.index("\n|"):].split("\n\n", 1)[0]
+    lines = [[c.strip() for c in ln.strip("|").split("|")] for ln in first.splitlines() if ln.startswith("|")]
+    return lines[0], lines[2:]
+
+
 def _rows() -> dict:
     """{scene: {technique: FOM of the worst bin / splitting's, "choose": the pick recorded}}."""
-    text = TABLE.read_text().split(SECTION, 1)[1].split("\n## ", 1)[0]
-    lines = [ln for ln in text.splitlines() if ln.startswith("|")]
-    cols = [c.strip() for c in lines[0].strip("|").split("|")]
+    cols, rows = _table(SECTION)
     out = {}
-    for ln in lines[2:]:
-        cells = [c.strip() for c in ln.strip("|").split("|")]
+    for cells in rows:
         row = {"splitting": 1.0, "choose": cells[cols.index("choose")]}
         for c, v in zip(cols, cells):
             if c.startswith("FOM ") and c.endswith(" / split"):
@@ -45,13 +50,9 @@ def _rows() -> dict:
 def _target_rows() -> dict:
     """{scene: {technique: FOM in a target run / the first technique's, "choose": the pick
     recorded}} of the target-run table (benchmarks/estimators.md, :data:`TARGET_SECTION`)."""
-    text = TABLE.read_text().split(TARGET_SECTION, 1)[1].split("\n## ", 1)[0]
-    first = text[text.index("\n|"):].split("\n\n", 1)[0]  # the section's first table
-    lines = [ln for ln in first.splitlines() if ln.startswith("|")]
-    cols = [c.strip() for c in lines[0].strip("|").split("|")]
+    cols, rows = _table(TARGET_SECTION)
     out = {}
-    for ln in lines[2:]:
-        cells = [c.strip() for c in ln.strip("|").split("|")]
+    for cells in rows:
         first, second = (t.strip() for t in cells[cols.index("techniques")].split(","))
         ratio = float(cells[cols.index("FOM second / first")].rstrip("x"))
         out[cells[0]] = {first: 1.0, second: ratio, "choose": cells[cols.index("choose")]}

@@ -119,14 +119,19 @@ variance = "splitting"
 """
 
 
+def _catalogue(tmp_path, monkeypatch, text: str):
+    """(catalogue path, data directory): ``text`` as the catalogue, its cache cleared."""
+    cat = tmp_path / "scenes.toml"
+    cat.write_text(text)
+    monkeypatch.setattr(scenes_mod, "CATALOGUE", cat)
+    scenes_mod._load.cache_clear()
+    return cat, tmp_path / "data"
+
+
 def test_a_scene_with_a_target(tmp_path, monkeypatch):
     """A scene carries a target instead of a photon count: the stored run meets it, records it,
     and no longer matches once the target changes."""
-    cat = tmp_path / "scenes.toml"
-    cat.write_text(TARGETED)
-    monkeypatch.setattr(scenes_mod, "CATALOGUE", cat)
-    scenes_mod._load.cache_clear()
-    data = tmp_path / "data"
+    cat, data = _catalogue(tmp_path, monkeypatch, TARGETED)
     try:
         sc = profiles.scene("tiny-t")
         assert sc.photons is None and sc.target().error == 0.05
@@ -168,13 +173,9 @@ def test_a_total_target_judges_older_references_instead_of_tracing_them_again(tm
     ``total_error``) still matches when the catalogue adds one: it is not traced again, and its
     stored total is judged against it (met at 50%, below target in its total at 1e-5). A run
     traced with a total target records it, and a changed total target makes it stale."""
-    cat = tmp_path / "scenes.toml"
-    monkeypatch.setattr(scenes_mod, "CATALOGUE", cat)
-    data = tmp_path / "data"
+    cat, data = _catalogue(tmp_path, monkeypatch, TARGETED)
     logs = []
     try:
-        cat.write_text(TARGETED)
-        scenes_mod._load.cache_clear()
         profiles.regenerate(data_dir=data, progress=False, log=lambda s: None)
         old = profiles.load("tiny-t", data)
         assert "total_error" not in old.result.options["target"] and old.target_record()["met"]
@@ -214,30 +215,26 @@ ADJOINT = TINY.replace("[scene.tiny-a]", "[scene.tiny-w]\nvariance = \"adjoint\"
 def test_a_reference_with_windows_stays_current_where_exp_differs_in_the_last_bit(tmp_path, monkeypatch):
     """The staleness check compares a run's windows by value, not by the digest of their bits: the
     windows' last bits depend on the machine's ``exp`` (numpy's AVX-512 loops differ from libm by an
-    ulp), and a reference must not read as stale on such a machine. Each pole of the dipole adjoint
-    scaled by 1 + 4 ulp changes the digest and keeps the reference; scaled by 1 + 1e-6 (an
+    ulp), and a reference must not read as stale on such a machine. The bins' part of the dipole
+    adjoint scaled by 1 + 4 ulp changes the digest and keeps the reference; scaled by 1 + 1e-6 (an
     importance that changed), the reference is stale."""
     from montecarlo.variance import adjoint
-    cat = tmp_path / "scenes.toml"
-    cat.write_text(ADJOINT)
-    monkeypatch.setattr(scenes_mod, "CATALOGUE", cat)
-    scenes_mod._load.cache_clear()
-    data = tmp_path / "data"
+    _, data = _catalogue(tmp_path, monkeypatch, ADJOINT)
     try:
         profiles.regenerate(["tiny-w"], data_dir=data, progress=False, log=lambda s: None)
         ref = profiles.load("tiny-w", data)
         digest = ref.result.options["variance"]["windows"]
         sc = ref.scene
-        pole = adjoint._dipole_pole
+        bins = adjoint._bin_sum
         for scale, stale in ((1 + 4 * 2.0 ** -52, False), (1 + 1e-6, True)):
-            monkeypatch.setattr(adjoint, "_dipole_pole", lambda *a, s=scale: pole(*a) * s)
+            monkeypatch.setattr(adjoint, "_bin_sum", lambda *a, s=scale: bins(*a) * s)
             assert variance.record(sc.variance, sc.medium, sc.tally_spec(), sc.theta_i)["windows"] != digest
             if stale:
                 with pytest.raises(ValueError, match="does not match scene 'tiny-w'.*variance"):
                     profiles.load("tiny-w", data)
             else:
                 assert profiles.load("tiny-w", data).result.options["variance"]["windows"] == digest
-        monkeypatch.setattr(adjoint, "_dipole_pole", pole)
+        monkeypatch.setattr(adjoint, "_bin_sum", bins)
         assert profiles.load("tiny-w", data) is not None
     finally:
         scenes_mod._load.cache_clear()
