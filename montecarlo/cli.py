@@ -106,6 +106,9 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     g.add_argument("--target-total", type=float, default=None, metavar="ERROR",
                    help="the total diffuse reflectance must reach this relative standard error too, e.g. 0.002 "
                         "(default: the total is not part of the target)")
+    g.add_argument("--target-flagged", type=float, default=None, metavar="SHARE",
+                   help="at most this share of the counted bins may be flagged heavy-tailed, e.g. 0.02 (rounded "
+                        "down; the run traces on while more are; default: flags are not part of the target)")
     g.add_argument("--time-limit", type=float, default=None,
                    help="stop after this many seconds even if the target is not met (the run is still saved)")
     e = p.add_argument_group("estimators and run")
@@ -169,12 +172,12 @@ def variance_from_args(args, choice: dict):
 
 
 def target_from_args(args):
-    """The :class:`montecarlo.Target` of ``--target-error/--floor/--target-total/--time-limit``, or
+    """The :class:`montecarlo.Target` of ``--target-error/--floor/--target-total/--target-flagged/--time-limit``, or
     None; ``ValueError`` naming the option as typed."""
     from .precision import Target
 
     if args.target_error is None:
-        for name in ("floor", "target_total", "time_limit"):
+        for name in ("floor", "target_total", "target_flagged", "time_limit"):
             if getattr(args, name) is not None:
                 raise ValueError(f"--{name.replace('_', '-')} goes with --target-error")
         if args.photons is None:
@@ -191,7 +194,10 @@ def target_from_args(args):
     if te is not None and not (math.isfinite(te) and 0.0 < te < 1.0):
         raise ValueError(f"--target-total must be a relative standard error of the total in (0, 1), e.g. 0.002; "
                          f"got {te:g}")
-    return Target(e, floor=1e-8 if f is None else f, time_limit=t, total_error=te)
+    mf = args.target_flagged
+    if mf is not None and not (math.isfinite(mf) and 0.0 <= mf < 1.0):
+        raise ValueError(f"--target-flagged must be a share of the counted bins in [0, 1), e.g. 0.02; got {mf:g}")
+    return Target(e, floor=1e-8 if f is None else f, time_limit=t, total_error=te, max_flagged=mf)
 
 
 def check_floor(target, spec) -> None:

@@ -59,8 +59,14 @@ the entry point (|x| for plane bins, r for annuli, the centre's distance for a 2
 [r_min, r_max], with at least ``fraction`` of them meeting it, and, when ``total_error`` is given, that the
 total diffuse reflectance's relative standard error be at most ``total_error`` too (lateral
 splitting and next-event weights spend photons on far bins, so a run that meets its bins can
-leave its total at a few per cent). :func:`simulate` traces in rounds and checks after each
-whole round, so the same seed and target give the same photons.
+leave its total at a few per cent), and, when ``max_flagged`` is given, that at most that share
+of the counted bins be flagged heavy-tailed (rounded down: 0 of 33 bins at 0.02, 1 of 64). A
+flagged bin's batch sums are more skewed than its error bar can be trusted for, and they grow
+more normal as the batches fill (their excess kurtosis falls as 1/N), so a run whose errors are
+met but whose flags are not traces on, doubling its photons a round, until the flags clear or its
+time limit stops it. The outlier batches stay in the sums (they are diluted, not dropped), so
+waiting biases nothing but the stopping time. :func:`simulate` traces in rounds and checks after
+each whole round, so the same seed and target give the same photons.
 """
 
 from __future__ import annotations
@@ -85,6 +91,11 @@ HEAVY_TAIL_ALPHA = 1e-2
 _VOV_CRITICAL = ((8, 0.5950), (12, 0.6315), (16, 0.6136), (24, 0.5437), (32, 0.4753), (48, 0.3732), (64, 0.3025),
                  (96, 0.2158), (128, 0.1662), (192, 0.1102), (256, 0.0808), (384, 0.0514), (512, 0.0367),
                  (768, 0.0229), (1024, 0.0160), (2048, 0.0069), (4096, 0.0030))
+
+#: photons of a run, as a multiple of those done, that a round of a run whose only unmet part is
+#: its flags brings it to (:meth:`TargetStatus.sizing_ratio`): the batch sums' excess kurtosis,
+#: and with it the VOV's excess over a normal bin's, halves
+FLAG_GROWTH = 2.0
 
 SPATIAL = ("plane_nee", "plane_strip", "plane_sector", "radial", "map2d")
 PLANE = ("plane_nee", "plane_strip", "plane_sector")
@@ -251,6 +262,22 @@ def heavy_tail(sums: np.ndarray, n_b: np.ndarray):
     return share, g, vov(s, n.reshape(-1)) > vov_critical(nb)
 
 
+def _optional_fraction(value, name: str, what: str, closed_at_zero: bool):
+    """``value`` as a float in (0, 1), or [0, 1) when ``closed_at_zero``; None stays None;
+    ``ValueError`` naming the target's field otherwise (a bool or a string included)."""
+    if value is None:
+        return None
+    try:
+        v = math.nan if isinstance(value, bool) else float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    ok = math.isfinite(v) and (0.0 <= v if closed_at_zero else 0.0 < v) and v < 1.0
+    if not ok:
+        span = "[0, 1)" if closed_at_zero else "(0, 1)"
+        raise ValueError(f"target {name} must be None or in {span} ({what}); got {value}")
+    return v
+
+
 @dataclass(frozen=True)
 class Target:
     """Trace until the counted bins reach a relative standard error (see the module docstring).
@@ -273,6 +300,10 @@ class Target:
     total_error : float or None
         Relative standard error the total diffuse reflectance must reach as well, in (0, 1);
         None (the default): the total is not part of the target.
+    max_flagged : float or None
+        Share of the counted bins that may be flagged heavy-tailed (:func:`heavy_tail`) when the
+        target is met, in [0, 1), the allowed number rounded down; None (the default): flags are
+        not part of the target.
     """
 
     error: float
@@ -283,6 +314,7 @@ class Target:
     time_limit: float | None = None
     max_photons: int = 10**11
     total_error: float | None = None
+    max_flagged: float | None = None
 
     def __post_init__(self):
         e = float(self.error)
@@ -304,29 +336,30 @@ class Target:
                 raise ValueError(f"time limit must be a number of seconds > 0; got {self.time_limit}")
         if isinstance(self.max_photons, bool) or int(self.max_photons) != self.max_photons or self.max_photons < 1:
             raise ValueError(f"target max_photons must be an integer >= 1; got {self.max_photons}")
-        te = self.total_error
-        if te is not None:
-            try:
-                te = math.nan if isinstance(te, bool) else float(te)
-            except (TypeError, ValueError):
-                te = math.nan
-            if not (math.isfinite(te) and 0.0 < te < 1.0):
-                raise ValueError(f"target total_error must be None or in (0, 1) (a relative standard error of the "
-                                 f"total); got {self.total_error}")
+        te = _optional_fraction(self.total_error, "total_error", "a relative standard error of the total",
+                                closed_at_zero=False)
+        mf = _optional_fraction(self.max_flagged, "max_flagged", "a share of the counted bins", closed_at_zero=True)
         for name, v in (("error", e), ("floor", f), ("fraction", q), ("r_min", lo), ("r_max", hi), ("time_limit", t),
-                        ("max_photons", int(self.max_photons)), ("total_error", te)):
+                        ("max_photons", int(self.max_photons)), ("total_error", te), ("max_flagged", mf)):
             object.__setattr__(self, name, v)
 
     def inputs(self) -> dict:
         """What determines the run's numbers (everything but the time limit), JSON-safe. A target
-        without ``total_error`` records none, as targets did before the total was part of them,
-        so its runs keep their inputs hash."""
+        without ``total_error`` or ``max_flagged`` records none, as targets did before the total
+        and the flags were part of them, so its runs keep their inputs hash."""
         d = asdict(self)
         d.pop("time_limit")
         d["r_max"] = None if math.isinf(self.r_max) else self.r_max
-        if self.total_error is None:
-            d.pop("total_error")
+        for key in ("total_error", "max_flagged"):
+            if d[key] is None:
+                d.pop(key)
         return d
+
+    def flags_allowed(self, counted: int) -> int | None:
+        """How many of ``counted`` bins may be flagged heavy-tailed at a met target (None: any)."""
+        if self.max_flagged is None:
+            return None
+        return int(math.floor(self.max_flagged * counted + 1e-9))
 
     @classmethod
     def from_inputs(cls, d: dict, time_limit: float | None = None) -> "Target":
@@ -371,15 +404,23 @@ class TargetStatus:
         """The total is at the target's ``total_error`` (True when the target has none)."""
         return target.total_error is None or self.total_reached <= target.total_error
 
+    def flags_met(self, target: Target) -> bool:
+        """At most :meth:`Target.flags_allowed` counted bins are flagged (True without ``max_flagged``)."""
+        allowed = target.flags_allowed(self.counted)
+        return allowed is None or self.flagged <= allowed
+
     def is_met(self, target: Target) -> bool:
-        return self.bins_met(target) and self.total_met(target)
+        return self.bins_met(target) and self.total_met(target) and self.flags_met(target)
 
     def sizing_ratio(self, target: Target) -> float:
         """How far the run is from its target: the largest of error reached / error asked, over
-        the bins and (with ``total_error``) the total; what sizes the next round (1/sqrt(N))."""
+        the bins and (with ``total_error``) the total; what sizes the next round (1/sqrt(N)).
+        Flags above ``max_flagged`` ask for at least :data:`FLAG_GROWTH` times the photons done."""
         ratio = self.reached / target.error
         if target.total_error is not None:
             ratio = max(ratio, self.total_reached / target.total_error)
+        if not self.flags_met(target):
+            ratio = max(ratio, math.sqrt(FLAG_GROWTH / 1.1))
         return ratio
 
     def unmet(self, target: Target) -> list[str]:
@@ -391,6 +432,9 @@ class TargetStatus:
                        f"{self.counted} bins, {self.met} met)")
         if not self.total_met(target):
             out.append(f"the total ({self.total_reached:.3%} reached against {target.total_error:.3%})")
+        if not self.flags_met(target):
+            out.append(f"the flags ({self.flagged} of the {self.counted} counted bins flagged heavy-tailed against "
+                       f"at most {target.flags_allowed(self.counted)})")
         return out
 
 

@@ -226,7 +226,8 @@ class TargetNotMet(UserWarning):
 
 class TargetRule:
     """Stop rule of a target run (:mod:`montecarlo.precision`): after each whole round, stop when
-    the target is met (the counted bins and, with ``total_error``, the total) or the photon cap
+    the target is met (the counted bins and, with ``total_error`` and ``max_flagged``, the total
+    and the flags) or the photon cap
     is reached, else size the next round from the error reached farthest from its target; its
     time limit is served by the round loop with Ctrl-C. The first ``pilot_rounds`` rounds (those
     a technique learns its windows from) all get the first round's photons."""
@@ -262,7 +263,9 @@ class TargetRule:
     def postfix(self) -> str | None:
         s, t = self.status, self.target
         total = "" if t.total_error is None else f"; total {s.total_reached:.2%} -> {t.total_error:.2%}"
-        return f"worst {s.reached:.2%} ({s.flagged} flagged) -> target {t.error:.2%}{total}"
+        allowed = t.flags_allowed(s.counted)
+        flags = f"{s.flagged} flagged" + ("" if allowed is None else f" -> <= {allowed}")
+        return f"worst {s.reached:.2%} ({flags}) -> target {t.error:.2%}{total}"
 
     def warn_unmet(self, stopped_by) -> None:
         """:class:`TargetNotMet` when the run stopped (time limit, photon cap) before its target."""
@@ -579,8 +582,8 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
         Run the batches as tasks on this dask cluster (:mod:`montecarlo.distributed`) instead of
         local threads; the numbers are the same.
     target : Target, optional
-        Trace in rounds until the target (the counted bins and, with ``total_error``, the total)
-        is met (:mod:`montecarlo.precision`), its time limit has
+        Trace in rounds until the target (the counted bins and, with ``total_error`` and
+        ``max_flagged``, the total and the heavy-tail flags) is met (:mod:`montecarlo.precision`), its time limit has
         passed, or its photon cap is reached. Rounds are decided from whole rounds, so the same
         seed and target give the same photons and bit-identical tallies at any thread count.
 

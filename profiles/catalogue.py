@@ -56,6 +56,7 @@ class Scene:
     target_spec: tuple = ()  # ((key, value), ...) of the TOML table ``target``; x_min, x_max: bin centres, grid units
     time_limit: float | None = None
     total_error: float | None = None  # the total's relative standard error the target asks for too (None: not asked)
+    max_flagged: float | None = None  # share of the counted bins the target lets be flagged heavy-tailed (None: any)
     plane_estimator: str = "nee"
     variance: object = None  # a montecarlo.variance configuration, or None (analog)
     nee_method: str = "mixture"  # PlaneNEE's method (the catalogue's default: montecarlo.estimators.choose)
@@ -71,7 +72,7 @@ class Scene:
         x_max = t.get("x_max", self.x_max)
         return Target(t["error"], floor=t.get("floor", 1e-8), fraction=t.get("fraction", 1.0),
                       r_min=t.get("x_min", 0.0) * u, r_max=x_max * u, time_limit=self.time_limit,
-                      total_error=self.total_error)
+                      total_error=self.total_error, max_flagged=self.max_flagged)
 
     def simulate_options(self) -> dict:
         """Keyword arguments of :func:`montecarlo.simulate` for this scene (besides the tallies)."""
@@ -106,7 +107,8 @@ class Scene:
             budget = f"{self.photons:>11,d} photons"
         else:
             share = "every bin" if t.fraction == 1.0 else f"{t.fraction:.0%} of bins"
-            budget = f"{t.error:.0%} in {share}" + ("" if t.total_error is None else f", total {t.total_error:.1%}")
+            budget = f"{t.error:.0%} in {share}" + ("" if t.total_error is None else f", total {t.total_error:.1%}") \
+                + ("" if t.max_flagged is None else f", flagged <= {t.max_flagged:.0%}")
         return f"{self.name:38s} {self.regime:12s} θi={self.theta_i:4.0f}°  {what:32s} {budget}"
 
 
@@ -161,7 +163,7 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
     d = {**defaults, **entry}
     unknown = set(d) - {"regime", "theta_i", "photons", "seed", "tallies", "x_max", "bin_width", "strip_width",
                         "units", "batches", "medium", "material", "channel", "note", "target", "time_limit",
-                        "plane_estimator", "variance", "nee_method", "total_error"}
+                        "plane_estimator", "variance", "nee_method", "total_error", "max_flagged"}
     if unknown:
         raise ValueError(f"scene {name}: unknown keys {sorted(unknown)}")
     target = d.get("target")
@@ -187,7 +189,8 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
                  channel=d.get("channel"), note=str(d.get("note", "")),
                  target_spec=tuple(sorted((target or {}).items())),
                  time_limit=None if d.get("time_limit") is None else float(d["time_limit"]),
-                 total_error=None if target is None or d.get("total_error") is None else _number(d["total_error"]))
+                 total_error=None if target is None or d.get("total_error") is None else _number(d["total_error"]),
+                 max_flagged=None if target is None or d.get("max_flagged") is None else _number(d["max_flagged"]))
     try:
         t = sc.target()  # a bad target or tally is an error of the catalogue, not of a later run
     except ValueError as exc:

@@ -104,8 +104,11 @@ def _overall(rows) -> str:
     secs = sum(r["runtime_s"] for r in rows if np.isfinite(r["runtime_s"]))
     bins_short = sum("bins" in r["below"] for r in short)
     total_short = sum("total" in r["below"] for r in short)
+    flags_short = sum("flags" in r["below"] for r in short)
     text = (f"{len(met)} of {len(with_target)} references met their target; {len(short)} are below it "
-            f"({bins_short} in their bins, {total_short} in their total). {flagged} of {counted} counted bins are "
+            f"({bins_short} in their bins, {total_short} in their total"
+            + (f", {flags_short} in their heavy-tail flags" if flags_short else "")
+            + f"). {flagged} of {counted} counted bins are "
             f"flagged heavy-tailed (left out of every comparison). Tracing all {len(rows)} took {secs / 60:.1f} min.")
     if len(with_target) < len(rows):
         text += f" {len(rows) - len(with_target)} reference(s) were traced to a fixed photon budget."

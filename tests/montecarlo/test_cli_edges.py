@@ -81,6 +81,9 @@ def test_photons_as_users_type_them(photons, tmp_path, run_cli):
     (["--target-error", "0.1", "--target-total", "1"], "--target-total"),
     (["--target-error", "0.1", "--target-total", "nan"], "--target-total"),
     (["--photons", "6400", "--target-total", "0.01"], "--target-total goes with --target-error"),
+    (["--target-error", "0.1", "--target-flagged", "1"], "--target-flagged"),
+    (["--target-error", "0.1", "--target-flagged", "-0.1"], "--target-flagged"),
+    (["--photons", "6400", "--target-flagged", "0.02"], "--target-flagged goes with --target-error"),
     (["--photons", "6400", "--seed", "-2"], "--seed"),
     (["--photons", "6400", "--threads", "0"], "--threads"),
 ])

@@ -394,3 +394,53 @@ def test_student_t_quantile_is_scipys(df):
 
     for q in (0.4, 0.1, 1e-2, 1e-4 / 64, 1e-6, 1e-7):
         assert student_t_isf(q, df) == pytest.approx(stats.t.isf(q, df), rel=1e-9, abs=0.0), q
+
+
+def test_target_validates_max_flagged_and_rounds_the_allowance_down():
+    for bad in (-0.01, 1.0, math.nan, math.inf, "x", True):
+        with pytest.raises(ValueError, match="max_flagged"):
+            Target(0.01, max_flagged=bad)
+    assert "max_flagged" not in Target(0.01).inputs()  # runs without a flag target keep their inputs hash
+    t = Target(0.01, max_flagged=0.02)
+    assert t.inputs()["max_flagged"] == 0.02 and Target.from_inputs(t.inputs()) == t
+    assert [t.flags_allowed(n) for n in (0, 33, 49, 50, 64, 100)] == [0, 0, 0, 1, 1, 2]
+    assert Target(0.01).flags_allowed(64) is None
+
+
+def test_flags_above_the_allowance_leave_a_target_unmet_and_double_the_next_round():
+    """Every bin at its error, one of four flagged: met without ``max_flagged``, met at 25%,
+    not met at 24% (none allowed of 4); the next round then doubles the photons (and no more
+    when the errors are far from met), and ``unmet`` names the flags alone."""
+    from montecarlo.precision import next_round, target_status
+
+    spec = TallySpec(plane_strip=PlaneStrip((-2.0, 2.0, 4), 0.5))
+    values = {"plane_strip": (np.ones(4), np.full(4, 0.01), np.array([False, True, False, False]))}
+    loose, strict = Target(0.05, max_flagged=0.25), Target(0.05, max_flagged=0.24)
+    st = target_status(strict, spec, values)
+    assert st.is_met(Target(0.05)) and st.is_met(loose) and not st.is_met(strict)
+    assert st.bins_met(strict) and not st.flags_met(strict)
+    assert next_round(10_000, st.sizing_ratio(strict), strict) == 10_000
+    assert next_round(10_000, st.sizing_ratio(Target(0.05)), Target(0.05)) == 5_000
+    (why,) = st.unmet(strict)
+    assert why.startswith("the flags (1 of the 4 counted bins flagged heavy-tailed against at most 0)")
+    far = target_status(strict, spec, {"plane_strip": (np.ones(4), np.full(4, 0.15), values["plane_strip"][2])})
+    assert next_round(10_000, far.sizing_ratio(strict), strict) == 70_000  # the errors size it, not the flags
+
+
+def test_a_flag_target_keeps_the_run_going_until_the_flags_clear():
+    """A loose target (90% in half the bins) is met by the first round of 100 photons a batch,
+    whose far bins' batch sums are skewed: 2-5 of 11-13 counted bins flagged (seeds 1-7, checked).
+    With none allowed the run traces on, doubling, and stops only when no counted bin is flagged
+    (4-7 rounds for those seeds); without it, it stops after the first."""
+    loose = Target(0.9, fraction=0.5)
+    alone = simulate(M, 30.0, 6400, 3, tallies=SPEC, progress=False, target=loose)
+    waits = simulate(M, 30.0, 6400, 3, tallies=SPEC, progress=False, target=Target(0.9, fraction=0.5, max_flagged=0.0))
+    assert len(alone.stats["rounds"]) == 1 and alone.stats["target"]["bins_flagged"] > 0
+    tg = waits.stats["target"]
+    assert tg["met"] and tg["stopped_by"] == "target" and tg["bins_flagged"] == 0 and tg["max_flagged"] == 0.0
+    rounds = waits.stats["rounds"]
+    assert len(rounds) > 2 and all(b == sum(rounds[:i]) for i, b in enumerate(rounds) if i >= 2)
+    rel, flag = _counted_errors(waits, loose)
+    assert not flag.any()
+    assert "at most 0 allowed" in waits.target_line()
+

@@ -168,6 +168,14 @@ def test_a_scene_with_a_target(tmp_path, monkeypatch):
         scenes_mod._load.cache_clear()
 
 
+def _refused(cat, key: str, bads) -> None:
+    """Each of ``bads`` as the catalogue's ``key`` is refused when the catalogue loads, naming it."""
+    for bad in bads:
+        cat.write_text(TARGETED.replace("[scene.tiny-t]", f"{key} = {bad}\n\n[scene.tiny-t]"))
+        scenes_mod._load.cache_clear()
+        with pytest.raises(ValueError, match=f"scene tiny-t: target {key}"):
+            profiles.scenes()
+
 def test_a_total_target_judges_older_references_instead_of_tracing_them_again(tmp_path, monkeypatch):
     """A reference traced before totals were part of the target (its recorded target has no
     ``total_error``) still matches when the catalogue adds one: it is not traced again, and its
@@ -199,14 +207,34 @@ def test_a_total_target_judges_older_references_instead_of_tracing_them_again(tm
         scenes_mod._load.cache_clear()
         with pytest.raises(ValueError, match="does not match scene 'tiny-t'.*target"):
             profiles.load("tiny-t", data)
-        for bad in ("0", "1.5", '"tight"'):
-            cat.write_text(TARGETED.replace("[scene.tiny-t]", f"total_error = {bad}\n\n[scene.tiny-t]"))
-            scenes_mod._load.cache_clear()
-            with pytest.raises(ValueError, match="scene tiny-t: target total_error"):
-                profiles.scenes()
+        _refused(cat, "total_error", ("0", "1.5", '"tight"'))
     finally:
         scenes_mod._load.cache_clear()
 
+
+
+def test_a_flag_target_makes_older_references_stale_and_is_judged_in_the_record(tmp_path, monkeypatch):
+    """Unlike a total target, a flag target changes which photons a run traces (it may trace on),
+    so a reference traced without one is stale when the catalogue adds it; traced again, it
+    records the allowance, meets it, and a record whose flags exceed it is below target in
+    "flags" (the record judged as stored, with the allowance rounded down)."""
+    cat, data = _catalogue(tmp_path, monkeypatch, TARGETED)
+    try:
+        profiles.regenerate(data_dir=data, progress=False, log=lambda s: None)
+        cat.write_text(TARGETED.replace("[scene.tiny-t]", "max_flagged = 0.0\n\n[scene.tiny-t]"))
+        scenes_mod._load.cache_clear()
+        assert profiles.scene("tiny-t").target().max_flagged == 0.0
+        with pytest.raises(ValueError, match="does not match scene 'tiny-t'.*target"):
+            profiles.load("tiny-t", data)
+        assert profiles.regenerate(data_dir=data, progress=False, log=lambda s: None) == ["tiny-t"]
+        ref = profiles.load("tiny-t", data)
+        tg = ref.target_record()
+        assert tg["max_flagged"] == 0.0 and tg["bins_flagged"] == 0 and tg["met"] and tg["below"] == []
+        ref.result.stats["target"] = {**ref.result.stats["target"], "bins_flagged": 1, "met": False}
+        assert ref.target_record()["below"] == ["flags"]
+        _refused(cat, "max_flagged", ("1.0", "-0.1", '"few"'))
+    finally:
+        scenes_mod._load.cache_clear()
 
 ADJOINT = TINY.replace("[scene.tiny-a]", "[scene.tiny-w]\nvariance = \"adjoint\"\nregime = \"oblique\"\ntheta_i = 30.0\n"
                        "photons = 3200\nmedium = { sigma_s = 1.0, sigma_a = 0.1, g = 0.0, eta = 1.0 }\n\n[scene.tiny-a]")
