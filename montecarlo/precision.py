@@ -79,7 +79,7 @@ import numpy as np
 __all__ = ["Target", "batch_means", "batch_covariance", "heavy_tail", "vov", "vov_critical", "grubbs_critical",
            "student_t_isf",
            "HEAVY_TAIL_ALPHA", "bin_distances",
-           "target_status", "TargetStatus", "next_round", "relative_error",
+           "target_status", "TargetStatus", "next_round", "relative_error", "flags_allowed",
            "target_tallies", "NoBinsCounted", "floor_bound", "floor_out_of_reach"]
 
 #: nominal false-flag rate per bin of the heavy-tail test (:func:`heavy_tail`): the rate for batch
@@ -278,6 +278,14 @@ def _optional_fraction(value, name: str, what: str, closed_at_zero: bool):
     return v
 
 
+def flags_allowed(max_flagged: float | None, counted: int) -> int | None:
+    """How many of ``counted`` bins a target's ``max_flagged`` share lets be flagged, rounded down
+    (None: any); also how a stored target record is judged."""
+    if max_flagged is None:
+        return None
+    return int(math.floor(max_flagged * counted + 1e-9))
+
+
 @dataclass(frozen=True)
 class Target:
     """Trace until the counted bins reach a relative standard error (see the module docstring).
@@ -357,9 +365,7 @@ class Target:
 
     def flags_allowed(self, counted: int) -> int | None:
         """How many of ``counted`` bins may be flagged heavy-tailed at a met target (None: any)."""
-        if self.max_flagged is None:
-            return None
-        return int(math.floor(self.max_flagged * counted + 1e-9))
+        return flags_allowed(self.max_flagged, counted)
 
     @classmethod
     def from_inputs(cls, d: dict, time_limit: float | None = None) -> "Target":

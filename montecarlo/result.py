@@ -243,8 +243,8 @@ class Result:
             total = f"; the total {'n/a' if reached is None else f'{reached:.3%}'} against {tg['total_error']:.3%}"
         flags = ""
         if tg.get("max_flagged") is not None:
-            from .precision import Target
-            flags = f", at most {Target(0.5, max_flagged=tg['max_flagged']).flags_allowed(tg['bins_counted'])} allowed"
+            from .precision import flags_allowed
+            flags = f", at most {flags_allowed(tg['max_flagged'], tg['bins_counted'])} allowed"
         return (f"{how}: {worst} reached against {tg['error']:.3%} in {share} {tg['bins_counted']} bins with "
                 f"Rd >= {tg['floor']:g} ({tg['bins_met']} met, {tg['bins_flagged']} flagged heavy-tailed{flags}){total}, "
                 f"{len(self.stats.get('rounds', []))} rounds\n")

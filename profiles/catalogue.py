@@ -159,6 +159,12 @@ def _number(v):
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
 
 
+def _target_number(d: dict, key: str):
+    """The scene-level target key ``key`` (``total_error``, ``max_flagged``) as a number, None
+    when it is not given or the scene has no target (a photon budget asks nothing of it)."""
+    return None if d.get("target") is None or d.get(key) is None else _number(d[key])
+
+
 def _build(name: str, entry: dict, defaults: dict) -> Scene:
     d = {**defaults, **entry}
     unknown = set(d) - {"regime", "theta_i", "photons", "seed", "tallies", "x_max", "bin_width", "strip_width",
@@ -189,8 +195,7 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
                  channel=d.get("channel"), note=str(d.get("note", "")),
                  target_spec=tuple(sorted((target or {}).items())),
                  time_limit=None if d.get("time_limit") is None else float(d["time_limit"]),
-                 total_error=None if target is None or d.get("total_error") is None else _number(d["total_error"]),
-                 max_flagged=None if target is None or d.get("max_flagged") is None else _number(d["max_flagged"]))
+                 total_error=_target_number(d, "total_error"), max_flagged=_target_number(d, "max_flagged"))
     try:
         t = sc.target()  # a bad target or tally is an error of the catalogue, not of a later run
     except ValueError as exc:

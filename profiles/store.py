@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from montecarlo import Result, simulate, variance as _variance
-from montecarlo.precision import Target, relative_error
+from montecarlo.precision import flags_allowed, relative_error
 
 from .catalogue import Scene, scene, scene_names
 
@@ -110,8 +110,7 @@ class Reference:
             if tr is None or tr > tg["total_error"]:
                 below.append("total")
         if tg.get("max_flagged") is not None:
-            allowed = Target(0.5, max_flagged=tg["max_flagged"]).flags_allowed(tg["bins_counted"])
-            if tg["bins_flagged"] > allowed:
+            if tg["bins_flagged"] > flags_allowed(tg["max_flagged"], tg["bins_counted"]):
                 below.append("flags")
         tg["below"] = below
         return tg
