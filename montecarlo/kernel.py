@@ -49,9 +49,9 @@ from .rng import uniform, uniform_open
 from .phase import spin
 from .tallies import NEE_MIXTURE, TG_NCLS, TG_NEE_METHOD, TG_NEE_NX, fresnel_unpolarized, nee_geometry, nee_per_bin, \
     nee_point, score_exit
-from .variance.hooks import collision_window, guided_direction, guided_flight
+from .variance.hooks import collision_window, guided_direction, guided_flight, guided_survival
 from .variance.pilot import VISITS, close_visits, exit_importance, importance_on
-from .variance.windows import V_CELLS, V_GUIDE, V_HEADER, V_KIND, V_MAX_SPLIT, V_MAX_TRACKS, V_STACK, V_SURVIVAL, \
+from .variance.windows import V_CELLS, V_CHECKPOINT, V_GUIDE, V_HEADER, V_KIND, V_MAX_SPLIT, V_MAX_TRACKS, V_STACK, V_SURVIVAL, \
     apply_window
 
 __all__ = ["trace_batch", "trace_chunk", "launch_parameters", "kernel_modules", "P_SIZE", "D_NAMES"]
@@ -173,7 +173,11 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     the lower bound (this replaces the w_min roulette). Bounds are relative to the launch weight
     T12. Copies wait on a stack of the window's ``max_stack`` rows; a split that would overflow
     it, or give the photon's family more than the window's ``max_tracks`` tracks, is not made
-    (still unbiased: the family is rouletted as before, never dropped).
+    (still unbiased: the family is rouletted as before, never dropped). With the window's
+    checkpoint step ℓ (slot ``V_CHECKPOINT``) a flight longer than ℓ mean free paths that does not
+    reach the surface first stops after ℓ and meets the window there without a collision; its
+    copies fly on along its direction (:mod:`montecarlo.variance.windows`, "Checkpoints along a
+    flight").
 
     Importance tally (on when the window vector carries a pilot block,
     :func:`montecarlo.variance.pilot.importance_on`): each collision's cell, weight, the family's
@@ -204,6 +208,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     ww_max_split = int(wp[V_MAX_SPLIT])
     stack_size = max(int(wp[V_STACK]), 1)
     max_tracks = int(wp[V_MAX_TRACKS])  # per photon and its copies; 0: only the stack bounds them
+    step = wp[V_CHECKPOINT] / sigma_t if wp[V_CHECKPOINT] > 0.0 else math.inf  # window checkpoints along flights
     stack = np.empty((stack_size, 8))
     ww = np.empty((n_cells, 3))  # per cell: lower bound, upper bound, survival weight (absolute)
     for c in range(n_cells):
@@ -250,11 +255,19 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                 # ---- hop (hook "flight": a guided free path and its weight factor)
                 if guided:
                     s, f = guided_flight(x, y, z, ux, uy, uz, sigma_t, wp, rng)
+                else:
+                    s = hop_length(sigma_t, rng)
+                    f = 1.0
+                # ---- window checkpoint: a flight past the step stops there, unless the surface comes first
+                checkpoint = s > step and not (uz > 0.0 and z + step * uz >= 0.0)
+                if checkpoint:
+                    s = step
+                    if guided:
+                        f = guided_survival(x, y, z, ux, uy, uz, step, sigma_t, wp)
+                if guided:
                     absorbed -= (f - 1.0) * w
                     roulette -= (f - 1.0) * w
                     w *= f
-                else:
-                    s = hop_length(sigma_t, rng)
                 if uz > 0.0 and z + s * uz >= 0.0:
                     # ---- boundary: move to the surface, Fresnel from inside
                     t = -z / uz
@@ -288,32 +301,33 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                     x += s * ux
                     y += s * uy
                     z += s * uz
-                    # ---- event cap
-                    if n >= max_events:
-                        cut_off += w
-                        n_cut += 1
-                        break
-                    # ---- drop
-                    if implicit:
-                        absorbed += w * (1.0 - albedo)
-                        w *= albedo
-                    elif uniform(rng) >= albedo:
-                        absorbed += w
-                        break
-                    n += 1
-                    scatterings += 1
-                    if nee_on:
-                        cls = min(n, k_cls + 1) - 1
-                        if nee_mixture:
-                            k, val = nee_point(x, y, z, ux, uy, uz, sigma_t, g, eta, nee_geo, rng_t)
-                            if k >= 0:
-                                nee[cls, k] += w * val
-                        else:
-                            nee_per_bin(x, y, z, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng_t)
-                    # ---- weight window (hook "collision"): split a heavy photon, roulette a light one
+                    if not checkpoint:  # a collision
+                        # ---- event cap
+                        if n >= max_events:
+                            cut_off += w
+                            n_cut += 1
+                            break
+                        # ---- drop
+                        if implicit:
+                            absorbed += w * (1.0 - albedo)
+                            w *= albedo
+                        elif uniform(rng) >= albedo:
+                            absorbed += w
+                            break
+                        n += 1
+                        scatterings += 1
+                        if nee_on:
+                            cls = min(n, k_cls + 1) - 1
+                            if nee_mixture:
+                                k, val = nee_point(x, y, z, ux, uy, uz, sigma_t, g, eta, nee_geo, rng_t)
+                                if k >= 0:
+                                    nee[cls, k] += w * val
+                            else:
+                                nee_per_bin(x, y, z, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng_t)
+                    # ---- weight window (hook "collision", or a checkpoint): split a heavy photon, roulette a light one
                     if windows:
                         cell = collision_window(x, y, z, ux, uy, uz, wp)
-                        if imp_on and n_vis < VISITS:
+                        if imp_on and n_vis < VISITS and not checkpoint:
                             visits[n_vis, 0] = cell
                             visits[n_vis, 1] = w
                             visits[n_vis, 2] = fam_score
@@ -332,7 +346,10 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                             absorbed += balance
                             roulette += balance
                         for _c in range(ncopy - 1):
-                            if guided:
+                            if checkpoint:  # the copies of a checkpoint fly on along the photon's direction
+                                cx, cy, cz = ux, uy, uz
+                                f = 1.0
+                            elif guided:
                                 cx, cy, cz, f = guided_direction(x, y, z, ux, uy, uz, g, wp, rng)
                                 absorbed -= (f - 1.0) * w
                                 roulette -= (f - 1.0) * w
@@ -349,7 +366,9 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                             stack[sp, 7] = n
                             sp += 1
                     # ---- spin (hook "scatter": a guided direction and its weight factor)
-                    if guided:
+                    if checkpoint:
+                        pass
+                    elif guided:
                         ux, uy, uz, f = guided_direction(x, y, z, ux, uy, uz, g, wp, rng)
                         absorbed -= (f - 1.0) * w
                         roulette -= (f - 1.0) * w

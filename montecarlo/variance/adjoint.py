@@ -41,8 +41,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
+from .eigenvalue import medium_nu
 from .technique import Technique
-from .windows import V_MESH, WeightWindows, WindowGenerator, register_mesh
+from .windows import CHECKPOINT, V_MESH, WeightWindows, WindowGenerator, register_mesh, valid_checkpoint_step
 
 __all__ = ["AdjointWindows", "DepthLateral", "depth_lateral_cell", "dipole_green", "TECHNIQUE"]
 
@@ -80,7 +81,10 @@ class AdjointWindows(Technique):
     (default 0.5 mean free path, the catalogue's counted range); ``total_weight`` how many bins the
     total counts as (default 1); ``max_split`` copies per split; ``max_gain`` the clamp of the
     window centres in octaves; ``max_tracks`` tracks per photon family past which it is no longer
-    split.
+    split; ``checkpoint`` the flight, in importance lengths ν/σt (the far-field importance's
+    e-folding length, :func:`~montecarlo.variance.eigenvalue.medium_nu`), after which a photon
+    meets its window without a collision (None: at collisions only; recorded as the windows'
+    ``checkpoint_step`` in mean free paths, :mod:`montecarlo.variance.windows`).
     """
 
     nx: int = 66
@@ -93,6 +97,7 @@ class AdjointWindows(Technique):
     max_split: int = 16
     max_gain: int = 20
     max_tracks: int = 4096
+    checkpoint: float | None = CHECKPOINT
 
     name = "adjoint"
 
@@ -123,7 +128,8 @@ class AdjointWindows(Technique):
         for name in ("r_min", "total_weight"):
             if not (math.isfinite(out[name]) and out[name] >= 0):
                 raise ValueError(f"adjoint {name} must be finite and >= 0; got {out[name]}")
-        return out
+        c = valid_checkpoint_step(self.checkpoint)
+        return out if c is None else {**out, "checkpoint_step": c * medium_nu(medium)}
 
     def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
         """The FW-CADIS windows for ``medium`` and ``tallies`` (module docstring)."""
@@ -215,7 +221,7 @@ def importance(medium, theta_i, mesh: DepthLateral, bins_x, total_weight) -> tup
 
 
 def fw_cadis_windows(medium, tallies, theta_i, x0, x1, nx, y_max, ny, depth_max, nz, r_min, total_weight,
-                     max_split, max_gain, max_tracks) -> WeightWindows:
+                     max_split, max_gain, max_tracks, checkpoint_step=None) -> WeightWindows:
     """Windows [w̄/2, 2 w̄] with w̄ = R / φ† (module docstring), relative to the launch weight."""
     plane = next(getattr(tallies, n) for n in ("plane_nee", "plane_strip", "plane_sector")
                  if getattr(tallies, n) is not None)
@@ -226,7 +232,7 @@ def fw_cadis_windows(medium, tallies, theta_i, x0, x1, nx, y_max, ny, depth_max,
     adj, source = importance(medium, theta_i, mesh, bins, total_weight)
     centre = np.clip(source / adj, 2.0 ** -max_gain, 2.0 ** max_gain).reshape(-1)
     return WeightWindows(mesh, 0.5 * centre, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=max_split,
-                         max_stack=4096, max_tracks=max_tracks)
+                         max_stack=4096, max_tracks=max_tracks, checkpoint_step=checkpoint_step)
 
 
 WindowGenerator.register("fw_cadis", lambda medium, tallies, theta_i=0.0, **kw:

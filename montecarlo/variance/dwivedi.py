@@ -84,11 +84,12 @@ from numba import njit
 from ..phase import hg_phase, spin
 from ..rng import uniform, uniform_open
 from .adjoint import AdjointWindows
+from .eigenvalue import NU_MAX, NU_MIN_EXCESS, dwivedi_nu, medium_nu
 from .splitting import Splitting
 from .technique import Technique
-from .windows import GUIDE_SLOTS, V_GUIDE
+from .windows import CHECKPOINT, GUIDE_SLOTS, V_GUIDE, valid_checkpoint_step
 
-__all__ = ["DwivediWalk", "dwivedi_nu", "dwivedi_flight", "dwivedi_direction", "importance_axes", "GUIDES",
+__all__ = ["DwivediWalk", "dwivedi_nu", "dwivedi_flight", "dwivedi_survival", "dwivedi_direction", "importance_axes", "GUIDES",
            "TECHNIQUE"]
 
 #: guide kind codes in the kernel vector's slot V_GUIDE (0: no guide), by the ``axis`` option:
@@ -104,43 +105,8 @@ G_NU, G_P_DIRECTION, G_P_DISTANCE = 1, 2, 3
 # per-cell guide data (after the window's upper bounds): axis x, |y|, z and ν
 C_SIZE = 4
 
-#: ν is kept in [1 + NU_MIN_EXCESS, NU_MAX]: below, the density p_D is not representable near
-#: μ = 1 (at α -> 0, ν - 1 ~ 2 e^(-2/α)); above, the guide is uniform and unstretched to 1e-6
-NU_MIN_EXCESS = 1e-6
-NU_MAX = 1e6
-
 #: the window techniques the walk can run inside, by the name ``window_method`` takes
 WINDOW_METHODS = {"adjoint": AdjointWindows, "splitting": Splitting, "none": None}
-
-
-def dwivedi_nu(albedo: float) -> float:
-    """The discrete eigenvalue ν of isotropic scattering: α ν atanh(1/ν) = 1 (module docstring),
-    clamped to [1 + NU_MIN_EXCESS, NU_MAX].
-
-    >>> round(dwivedi_nu(0.5), 4)
-    1.0444
-    """
-    a = float(albedo)
-    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
-        raise ValueError(f"albedo must be in [0, 1]; got {albedo!r}")
-    if a == 0.0:
-        return 1.0 + NU_MIN_EXCESS
-    if a >= 1.0:
-        return NU_MAX
-
-    def f(t):  # in t = ln(ν - 1): (α ν / 2) ln(1 + 2/(ν - 1)) - 1
-        d = math.exp(t)
-        return 0.5 * a * (1.0 + d) * (math.log(2.0 + d) - t) - 1.0
-
-    lo, hi = -800.0, math.log(NU_MAX)
-    if f(hi) > 0.0:  # α so close to 1 that ν > NU_MAX
-        return NU_MAX
-    if f(lo) < 0.0:  # cannot happen for α > 0 in double precision; kept as a guard
-        return 1.0 + NU_MIN_EXCESS
-    from scipy.optimize import brentq  # here, not at import: scipy.optimize is a second on every trace's start-up
-
-    nu = 1.0 + math.exp(brentq(f, lo, hi, xtol=1e-14, rtol=1e-14))
-    return min(max(nu, 1.0 + NU_MIN_EXCESS), NU_MAX)
 
 
 @dataclass(frozen=True)
@@ -167,6 +133,11 @@ class DwivediWalk(Technique):
     axis : str
         The guide's axis: ``"surface"`` (the normal, with ``nu``) or ``"importance"`` (the
         gradient of the adjoint windows' importance per cell; needs ``window_method="adjoint"``).
+    checkpoint : float or None
+        The adjoint windows' checkpoint step in importance lengths ν/σt
+        (:class:`~montecarlo.variance.adjoint.AdjointWindows`; None: windows at collisions only);
+        used by ``window_method="adjoint"`` only (another value than the default with another
+        window method is refused).
     """
 
     p_direction: float | None = None
@@ -174,6 +145,7 @@ class DwivediWalk(Technique):
     nu: float | None = None
     window_method: str = "adjoint"
     axis: str = "importance"
+    checkpoint: float | None = CHECKPOINT
 
     name = "dwivedi"
 
@@ -182,6 +154,10 @@ class DwivediWalk(Technique):
             raise ValueError(f"dwivedi window_method must be one of {sorted(WINDOW_METHODS)}; "
                              f"got {self.window_method!r}")
         cls = WINDOW_METHODS[self.window_method]
+        if self.checkpoint not in (None, CHECKPOINT) and cls is not AdjointWindows:
+            raise ValueError(f"dwivedi checkpoint needs window_method 'adjoint'; got {self.window_method!r}")
+        if cls is AdjointWindows:
+            return cls(checkpoint=self.checkpoint)
         return None if cls is None else cls()
 
     def resolve(self, medium, tallies) -> dict:
@@ -191,7 +167,7 @@ class DwivediWalk(Technique):
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not (0.0 <= v < 1.0):
                 raise ValueError(f"dwivedi {name} must be a number in [0, 1); got {v!r}")
         if self.nu is None:
-            nu = min(dwivedi_nu(medium.albedo_reduced) * medium.sigma_t / medium.sigma_t_reduced, NU_MAX)
+            nu = medium_nu(medium)
         else:
             nu = self.nu
             if isinstance(nu, bool) or not isinstance(nu, (int, float, np.floating)) or not (
@@ -204,9 +180,11 @@ class DwivediWalk(Technique):
             raise ValueError(f"dwivedi axis must be one of {sorted(GUIDES)}; got {self.axis!r}")
         if self.axis == "importance" and self.window_method != "adjoint":
             raise ValueError(f"dwivedi axis 'importance' needs window_method 'adjoint'; got {self.window_method!r}")
-        return {"nu": float(max(nu, 1.0 + NU_MIN_EXCESS)), "p_direction": float(p_direction),
-                "p_distance": float(self.p_distance), "window_method": self.window_method, "axis": self.axis,
-                "sigma_t": float(medium.sigma_t)}
+        out = {"nu": float(max(nu, 1.0 + NU_MIN_EXCESS)), "p_direction": float(p_direction),
+               "p_distance": float(self.p_distance), "window_method": self.window_method, "axis": self.axis,
+               "sigma_t": float(medium.sigma_t)}
+        c = valid_checkpoint_step(self.checkpoint) if self.window_method == "adjoint" else None
+        return out if c is None else {**out, "checkpoint_step": c * medium_nu(medium)}
 
     def windows(self, medium, tallies, theta_i: float = 0.0):
         """The weight windows of ``window_method`` (None for ``"none"``)."""
@@ -265,6 +243,17 @@ def dwivedi_flight(z, uz, cos_a, nu, p, sigma_t, rng):
         return s, 1.0 / ((1.0 - p) + p * e)
     e = math.exp(min(sigma_t * s * k, 700.0))
     return s, 1.0 / ((1.0 - p) + p * (1.0 - k) * e)
+
+
+@njit(cache=True, inline="always")
+def dwivedi_survival(cos_a, nu, p, sigma_t, t):
+    """Weight factor of a flight drawn by :func:`dwivedi_flight` that went past ``t`` (a window
+    checkpoint, :mod:`montecarlo.variance.windows`): the true probability e^(-σt t) over the
+    mixture's (1 - p) e^(-σt t) + p e^(-σ' t), the boundary factor's form."""
+    if p == 0.0:
+        return 1.0
+    e = math.exp(min(sigma_t * (cos_a / nu) * t, 700.0))
+    return 1.0 / ((1.0 - p) + p * e)
 
 
 @njit(cache=True, inline="always")

@@ -9,6 +9,9 @@
   weight factor of the step it leads to (boundary or collision), for a run whose window vector has
   a guide (slot ``V_GUIDE`` not 0, :mod:`montecarlo.variance.dwivedi`); without one the kernel
   draws the classical exponential itself.
+  A flight longer than the windows' checkpoint step stops at the step's end
+  (:mod:`montecarlo.variance.windows`, "Checkpoints along a flight"); :func:`guided_survival` is
+  the factor of a guided flight that went past it, which replaces the one ``guided_flight`` gave.
 * ``scatter``: the new direction at a collision (for the photon and for each copy of a split).
   :func:`guided_direction` draws it and returns its weight factor, for a run with a guide.
 
@@ -21,11 +24,12 @@ from __future__ import annotations
 from numba import njit
 
 from .adjoint import depth_lateral_cell
-from .dwivedi import C_SIZE, G_NU, G_P_DIRECTION, G_P_DISTANCE, GUIDES, dwivedi_direction, dwivedi_flight
+from .dwivedi import C_SIZE, G_NU, G_P_DIRECTION, G_P_DISTANCE, GUIDES, dwivedi_direction, dwivedi_flight, \
+    dwivedi_survival
 from .splitting import lateral_level
 from .windows import MESH_KINDS, V_CELLS, V_GUIDE, V_HEADER, V_KIND
 
-__all__ = ["collision_window", "guided_flight", "guided_direction"]
+__all__ = ["collision_window", "guided_flight", "guided_survival", "guided_direction"]
 
 _LATERAL = MESH_KINDS["lateral_levels"]
 _DEPTH_LATERAL = MESH_KINDS["depth_lateral"]
@@ -62,6 +66,14 @@ def guided_flight(x, y, z, ux, uy, uz, sigma_t, wv, rng):
     the guide slot of ``wv`` is not 0; today's guide: Dwivedi's, :mod:`montecarlo.variance.dwivedi`)."""
     ax, ay, az, nu = _guide_axis(x, y, z, ux, uy, uz, wv)
     return dwivedi_flight(z, uz, ax * ux + ay * uy + az * uz, nu, wv[V_GUIDE + G_P_DISTANCE], sigma_t, rng)
+
+
+@njit(cache=True)  # not inlined, as guided_flight
+def guided_survival(x, y, z, ux, uy, uz, t, sigma_t, wv):
+    """Weight factor of a flight from (x, y, z) along (ux, uy, uz), drawn by :func:`guided_flight`,
+    that went past ``t`` (a window checkpoint; the guide slot of ``wv`` is not 0)."""
+    ax, ay, az, nu = _guide_axis(x, y, z, ux, uy, uz, wv)
+    return dwivedi_survival(ax * ux + ay * uy + az * uz, nu, wv[V_GUIDE + G_P_DISTANCE], sigma_t, t)
 
 
 @njit(cache=True)  # not inlined, as guided_flight

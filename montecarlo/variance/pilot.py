@@ -68,7 +68,7 @@ from numba import njit
 
 from .adjoint import AdjointWindows, DepthLateral
 from .technique import Technique
-from .windows import V_PILOT, WeightWindows, WindowGenerator
+from .windows import CHECKPOINT, V_PILOT, WeightWindows, WindowGenerator
 
 __all__ = ["PilotWindows", "PilotHook", "pilot_windows", "exit_importance", "close_visits", "importance_on",
            "VISITS", "TECHNIQUE"]
@@ -87,7 +87,7 @@ class PilotWindows(Technique):
 
     Parameters: the mesh, weighting and clamps of :class:`~montecarlo.variance.adjoint.AdjointWindows`
     (``nx``, ``ny``, ``nz``, ``y_max``, ``depth_max``, ``r_min``, ``total_weight``, ``max_split``,
-    ``max_gain``, ``max_tracks``: the prior's and the pilot's); ``pilot_fraction`` the share of a
+    ``max_gain``, ``max_tracks``, ``checkpoint``: the prior's and the pilot's); ``pilot_fraction`` the share of a
     fixed photon budget each of the two pilot rounds gets (in (0, 0.4]; a target run's rounds
     are sized by its target); ``min_visits`` the visits a cell needs before its own importance is
     used (>= 1); ``trust`` how far, in octaves, the pilot may move a window centre from the
@@ -105,6 +105,7 @@ class PilotWindows(Technique):
     max_split: int = 16
     max_gain: int = 20
     max_tracks: int = 4096
+    checkpoint: float | None = CHECKPOINT
     pilot_fraction: float = 0.1
     min_visits: int = 50
     trust: float = 3.0
@@ -118,7 +119,8 @@ class PilotWindows(Technique):
         """The windows of the pilot rounds: the dipole FW-CADIS windows on the same mesh."""
         return AdjointWindows(nx=self.nx, ny=self.ny, nz=self.nz, y_max=self.y_max, depth_max=self.depth_max,
                               r_min=self.r_min, total_weight=self.total_weight, max_split=self.max_split,
-                              max_gain=self.max_gain, max_tracks=self.max_tracks)
+                              max_gain=self.max_gain, max_tracks=self.max_tracks,
+                              checkpoint=self.checkpoint)
 
     def resolve(self, medium, tallies) -> dict:
         """The prior's parameters and the pilot's, validated."""
@@ -251,7 +253,8 @@ def pilot_windows(prior: WeightWindows, imp: np.ndarray, params: dict) -> Weight
     g = params["max_gain"]
     centre = np.clip(centre, 2.0 ** -g, 2.0 ** g)
     return WeightWindows(prior.mesh, 0.5 * centre, upper_bound_ratio=4.0, survival_ratio=2.0,
-                         max_split=prior.max_split, max_stack=prior.max_stack, max_tracks=prior.max_tracks)
+                         max_split=prior.max_split, max_stack=prior.max_stack, max_tracks=prior.max_tracks,
+                         checkpoint_step=prior.checkpoint_step)
 
 
 def _blocked(mesh: DepthLateral, imp: np.ndarray, f: int, min_visits: int) -> tuple[np.ndarray, np.ndarray]:

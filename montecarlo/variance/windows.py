@@ -13,12 +13,29 @@ so one window serves every incidence angle and index of the scene's medium.
 * :class:`WindowGenerator` makes windows for a scene by a named method (``method=``), the way
   ``openmc.WeightWindowGenerator`` does; each technique module registers its methods.
 * :func:`apply_window` is the njit step the kernel calls at a collision (after absorption, before
-  the scattering direction is drawn); the mesh lookup that feeds it is
+  the scattering direction is drawn) and, for windows with a ``checkpoint_step``, at checkpoints
+  along a flight (below); the mesh lookup that feeds it is
   :func:`montecarlo.variance.hooks.collision_window`.
+
+Checkpoints along a flight (after the surface-crossing checkpoints of OpenMC's
+``settings.weight_window_checkpoints`` and MCNP's windows at surfaces). Windows applied at
+collisions only cannot act on a photon that crosses a steep importance in one flight: a photon
+that flies 8 mean free paths from the beam to a far bin uncollided (probability e^-8, as in
+analog transport) arrives with its launch weight in a cell whose window is 1e-4 of it, and
+scores there 1e5-1e6 times a typical photon before its first split (measured:
+benchmarks/heavy_tail.md, "Checkpoints along flights"). With ``checkpoint_step`` = ℓ a flight
+longer than ℓ mean free paths stops after ℓ (unless the surface comes first), the photon meets
+its window there (split copies keep its direction), and a new free path is drawn from the
+point. Unbiased: the classical free path is memoryless, so the remainder of a flight that went
+past ℓ is again exponential; a guided flight (:mod:`montecarlo.variance.dwivedi`) takes the
+factor of the event "past ℓ", the survival ratio e^(-σt ℓ) / P_mix(s > ℓ), and draws its
+remainder afresh. No collision happens at a checkpoint (no absorption, scattering order or
+next-event score).
 
 The kernel vector (float64): ``[mesh kind, survival ratio, max split, max waiting copies, number
 of cells, max tracks per photon (0: no cap), start of the pilot block (0: no importance tally,
-:mod:`montecarlo.variance.pilot`), GUIDE_SLOTS guide parameters, MESH_SLOTS mesh
+:mod:`montecarlo.variance.pilot`), checkpoint step in mean free paths (0: windows at collisions
+only), GUIDE_SLOTS guide parameters, MESH_SLOTS mesh
 parameters, lower bounds (cells), upper bounds (cells)]``; all zero (kind 0) when no window is
 used. The guide slots (from ``V_GUIDE``: guide kind, then its parameters) belong to a technique
 that biases the walk's directions and free paths (:mod:`montecarlo.variance.dwivedi`); they are
@@ -38,15 +55,19 @@ from ..rng import uniform
 
 __all__ = ["WeightWindows", "WindowGenerator", "apply_window", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
            "V_CELLS", "V_MAX_TRACKS", "MESH_TYPES", "register_mesh", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector",
-           "MESH_KINDS", "V_GUIDE", "GUIDE_SLOTS", "V_PILOT"]
+           "MESH_KINDS", "V_GUIDE", "GUIDE_SLOTS", "V_PILOT", "V_CHECKPOINT", "valid_checkpoint_step", "CHECKPOINT"]
 
 # kernel vector layout
-V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS, V_MAX_TRACKS, V_PILOT = range(7)
-V_GUIDE = 7
+V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS, V_MAX_TRACKS, V_PILOT, V_CHECKPOINT = range(8)
+V_GUIDE = 8
 GUIDE_SLOTS = 4
 V_MESH = V_GUIDE + GUIDE_SLOTS
 MESH_SLOTS = 8
 V_HEADER = V_MESH + MESH_SLOTS
+
+#: the window techniques' default checkpoint step, in importance lengths ν/σt (module docstring,
+#: "Checkpoints along a flight"; measured: benchmarks/heavy_tail.md)
+CHECKPOINT = 1.0
 
 #: mesh kinds the kernel knows (montecarlo.variance.hooks.collision_window dispatches on the code)
 MESH_KINDS = {"lateral_levels": 1, "depth_lateral": 2}
@@ -97,12 +118,16 @@ class WeightWindows:
         Most tracks one photon and its copies may make (None: no cap but the stack's); past it
         the family is no longer split, only rouletted, so the work per photon is bounded and
         nothing is biased.
+    checkpoint_step : float or None
+        Mean free paths (1/σt) of flight after which a photon meets its window again without a
+        collision, > 0 (module docstring, "Checkpoints along a flight"); None: windows at
+        collisions only.
     """
 
     _frozen = False
 
     def __init__(self, mesh, lower_bounds, upper_bounds=None, upper_bound_ratio=None, survival_ratio=2.0,
-                 max_split=64, max_stack=4096, max_tracks=None):
+                 max_split=64, max_stack=4096, max_tracks=None, checkpoint_step=None):
         self.mesh = mesh
         self.lower_bounds = lower_bounds
         if (upper_bounds is None) == (upper_bound_ratio is None):
@@ -117,6 +142,7 @@ class WeightWindows:
         self.max_split = max_split
         self.max_stack = max_stack
         self.max_tracks = max_tracks
+        self.checkpoint_step = checkpoint_step
         self._frozen = True
 
     def __setattr__(self, name, value):
@@ -197,13 +223,22 @@ class WeightWindows:
     def max_tracks(self, v):
         object.__setattr__(self, "_max_tracks", None if v is None else _integer("max_tracks", v, 1))
 
+    @property
+    def checkpoint_step(self) -> float | None:
+        return self._checkpoint
+
+    @checkpoint_step.setter
+    def checkpoint_step(self, v):
+        object.__setattr__(self, "_checkpoint", valid_checkpoint_step(v))
+
     # ---- serialization, comparison, digest ----------------------------------------------------
     def to_dict(self) -> dict:
         """JSON-safe description (bounds as lists of floats; exact: ``repr`` round-trips floats)."""
         return {"mesh": self.mesh.to_dict(), "lower_bounds": [float(v) for v in self.lower_bounds],
                 "upper_bounds": [float(v) for v in self.upper_bounds], "survival_ratio": self.survival_ratio,
                 "max_split": self.max_split, "max_stack": self.max_stack,
-                **({} if self.max_tracks is None else {"max_tracks": self.max_tracks})}
+                **({} if self.max_tracks is None else {"max_tracks": self.max_tracks}),
+                **({} if self.checkpoint_step is None else {"checkpoint_step": self.checkpoint_step})}
 
     @classmethod
     def from_dict(cls, d: dict, mesh_types: dict | None = None) -> "WeightWindows":
@@ -215,7 +250,7 @@ class WeightWindows:
             raise ValueError(f"weight windows mesh kind must be one of {sorted(mesh_types)}; got {kind!r}")
         return cls(mesh_types[kind].from_dict(d["mesh"]), d["lower_bounds"], upper_bounds=d["upper_bounds"],
                    survival_ratio=d["survival_ratio"], max_split=d["max_split"], max_stack=d["max_stack"],
-                   max_tracks=d.get("max_tracks"))
+                   max_tracks=d.get("max_tracks"), checkpoint_step=d.get("checkpoint_step"))
 
     def __eq__(self, other) -> bool:
         return isinstance(other, WeightWindows) and self.to_dict() == other.to_dict()
@@ -232,7 +267,7 @@ class WeightWindows:
             return False
         same = (self.mesh.to_dict() == other.mesh.to_dict() and self.survival_ratio == other.survival_ratio
                 and self.max_split == other.max_split and self.max_stack == other.max_stack
-                and self.max_tracks == other.max_tracks)
+                and self.max_tracks == other.max_tracks and self.checkpoint_step == other.checkpoint_step)
         return bool(same and np.allclose(self.lower_bounds, other.lower_bounds, rtol=rtol, atol=0.0)
                     and np.allclose(self.upper_bounds, other.upper_bounds, rtol=rtol, atol=0.0))
 
@@ -242,7 +277,8 @@ class WeightWindows:
 
     def __repr__(self) -> str:
         return (f"WeightWindows(mesh={self.mesh!r}, cells={self.mesh.n_cells}, survival_ratio={self.survival_ratio:g}, "
-                f"max_split={self.max_split}, max_stack={self.max_stack}, digest={self.digest()})")
+                f"max_split={self.max_split}, max_stack={self.max_stack}, checkpoint_step={self.checkpoint_step}, "
+                f"digest={self.digest()})")
 
     def vector(self) -> np.ndarray:
         """The kernel vector (module docstring)."""
@@ -254,6 +290,7 @@ class WeightWindows:
         v[V_STACK] = self.max_stack
         v[V_CELLS] = n
         v[V_MAX_TRACKS] = 0 if self.max_tracks is None else self.max_tracks
+        v[V_CHECKPOINT] = 0 if self.checkpoint_step is None else self.checkpoint_step
         par = self.mesh.parameters()
         v[V_MESH:V_MESH + len(par)] = par
         v[V_HEADER:V_HEADER + n] = self.lower_bounds
@@ -298,6 +335,17 @@ def _bounds(name, bounds, n) -> np.ndarray:
         raise ValueError(f"weight windows {name} must be finite and > 0")
     a.flags.writeable = False
     return a
+
+
+def valid_checkpoint_step(v) -> float | None:
+    """A window checkpoint step (mean free paths) as a float > 0, or None; ``ValueError`` otherwise.
+    Shared by the windows and the configurations of the techniques that make them."""
+    if v is None:
+        return None
+    ok = not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v) and v > 0
+    if not ok:
+        raise ValueError(f"weight windows checkpoint_step must be None or a number > 0 (mean free paths); got {v!r}")
+    return float(v)
 
 
 def _integer(name, v, lo) -> int:
