@@ -175,8 +175,8 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     it, or give the photon's family more than the window's ``max_tracks`` tracks, is not made
     (still unbiased: the family is rouletted as before, never dropped). With the window's
     checkpoint step ℓ (slot ``V_CHECKPOINT``) a flight longer than ℓ mean free paths that does not
-    reach the surface first stops after ℓ and meets the window there without a collision; its
-    copies fly on along its direction (:mod:`montecarlo.variance.windows`, "Checkpoints along a
+    reach the surface first stops after ℓ and meets the window's upper bound there without a
+    collision (a heavy photon is split; none is rouletted); its copies fly on along its direction (:mod:`montecarlo.variance.windows`, "Checkpoints along a
     flight").
 
     Importance tally (on when the window vector carries a pilot block,
@@ -336,8 +336,8 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                         room = stack_size - sp + 1
                         if max_tracks > 0:
                             room = min(room, max_tracks - family - sp + 1)
-                        ncopy, w, balance = apply_window(w, ww[cell, 0], ww[cell, 1], ww[cell, 2], ww_max_split,
-                                                         room, rng)
+                        lower = 0.0 if checkpoint else ww[cell, 0]  # a checkpoint splits, it never roulettes
+                        ncopy, w, balance = apply_window(w, lower, ww[cell, 1], ww[cell, 2], ww_max_split, room, rng)
                         if ncopy == 0:
                             absorbed += balance
                             roulette += balance

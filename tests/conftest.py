@@ -105,6 +105,23 @@ def strip_chi2(a, b, tally: str = "plane_strip", max_rel: float = 0.3) -> tuple[
     return c, dof, float(stats.chi2.ppf(0.001, max(dof, 1))), float(stats.chi2.ppf(0.999, max(dof, 1)))
 
 
+def assert_same_profile(a, b, min_dof: int) -> None:
+    """Two independent runs of one scene agree: :func:`strip_chi2` over at least ``min_dof`` bins
+    between its 0.001 and 0.999 quantiles (false-failure rate 2e-3) and the totals within 4
+    combined standard errors (6e-5)."""
+    c, dof, lo, hi = strip_chi2(a, b)
+    assert dof >= min_dof, dof
+    assert lo < c < hi, (c, dof)
+    (ta, sa), (tb, sb) = a.total(), b.total()
+    assert abs(ta - tb) < 4 * float(np.hypot(sa, sb)), (ta, sa, tb, sb)
+
+
+@pytest.fixture(scope="session")
+def same_profile():
+    """:func:`assert_same_profile`."""
+    return assert_same_profile
+
+
 @pytest.fixture(scope="session")
 def bins_chi2():
     """:func:`strip_chi2`."""

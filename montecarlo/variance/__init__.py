@@ -21,7 +21,9 @@ Every technique is one module of this package and gives three things:
   ``to_dict()`` / ``from_dict()`` from its base :class:`~montecarlo.variance.technique.Technique`;
 * **a kernel hook called at a named point** of the walk (:mod:`montecarlo.variance.hooks`):
   the ``collision`` point, where the photon's window cell is looked up and
-  :func:`~montecarlo.variance.windows.apply_window` splits or rouletttes it, and the ``flight``
+  :func:`~montecarlo.variance.windows.apply_window` splits or roulettes it (also at the
+  windows' checkpoints along a flight, every ``checkpoint_step`` mean free paths: a window
+  technique sets the step, :mod:`~montecarlo.variance.windows`), and the ``flight``
   and ``scatter`` points, where a guided technique draws the free path and the new direction and
   returns their weight factors; a guided technique's configuration also has ``guide(params,
   windows)``, the kernel vector's guide slots (``windows.V_GUIDE``) and any per-cell guide data
@@ -67,6 +69,8 @@ Examples
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -166,7 +170,7 @@ def record_matches(variance, medium, tallies, theta_i: float, stored: dict | Non
     if cfg is None or stored is None:
         return cfg is None and stored is None
     params = cfg.resolve(medium, tallies)
-    if {"method": cfg.name, **params} != {k: v for k, v in stored.items() if k != "windows"}:
+    if not _same_parameters({"method": cfg.name, **params}, {k: v for k, v in stored.items() if k != "windows"}):
         return False
     ww = cfg.windows(medium, tallies, theta_i)
     if ww is None or "windows" not in stored:
@@ -174,6 +178,22 @@ def record_matches(variance, medium, tallies, theta_i: float, stored: dict | Non
     if stored_window is not None:
         return ww.close_to(stored_window)
     return ww.digest() == stored["windows"]
+
+
+def _same_parameters(now: dict, stored: dict, rtol: float = 1e-9) -> bool:
+    """Equal keys and values, floats within ``rtol`` (a parameter computed from ``math.log`` and a
+    root finder, the Dwivedi ν and the checkpoint step, may differ in the last bits on another
+    libm, as the windows' bounds do)."""
+    if now.keys() != stored.keys():
+        return False
+    for k, a in now.items():
+        b = stored[k]
+        if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
+            if not math.isclose(a, b, rel_tol=rtol, abs_tol=0.0):
+                return False
+        elif a != b:
+            return False
+    return True
 
 
 def first_stored_window(stats: dict, arrays: dict, digest: str | None):

@@ -24,9 +24,12 @@ that flies 8 mean free paths from the beam to a far bin uncollided (probability 
 analog transport) arrives with its launch weight in a cell whose window is 1e-4 of it, and
 scores there 1e5-1e6 times a typical photon before its first split (measured:
 benchmarks/heavy_tail.md, "Checkpoints along flights"). With ``checkpoint_step`` = ℓ a flight
-longer than ℓ mean free paths stops after ℓ (unless the surface comes first), the photon meets
-its window there (split copies keep its direction), and a new free path is drawn from the
-point. Unbiased: the classical free path is memoryless, so the remainder of a flight that went
+longer than ℓ mean free paths stops after ℓ (unless the surface comes first), a photon above
+its window's upper bound there is split (the copies keep its direction), and a new free path is
+drawn from the point. A checkpoint never roulettes: that would thin the uncollided beam before
+its first collision, where the single-scattering order is scored (tried: the single order's far
+bins of ketchup g at 45° then came out 7 standard errors below the exact first order, with
+error bars that did not show it); a light photon waits for its next collision's window. Unbiased: the classical free path is memoryless, so the remainder of a flight that went
 past ℓ is again exponential; a guided flight (:mod:`montecarlo.variance.dwivedi`) takes the
 factor of the event "past ℓ", the survival ratio e^(-σt ℓ) / P_mix(s > ℓ), and draws its
 remainder afresh. No collision happens at a checkpoint (no absorption, scattering order or
@@ -267,7 +270,7 @@ class WeightWindows:
             return False
         same = (self.mesh.to_dict() == other.mesh.to_dict() and self.survival_ratio == other.survival_ratio
                 and self.max_split == other.max_split and self.max_stack == other.max_stack
-                and self.max_tracks == other.max_tracks and self.checkpoint_step == other.checkpoint_step)
+                and self.max_tracks == other.max_tracks and _close_or_none(self.checkpoint_step, other.checkpoint_step, rtol))
         return bool(same and np.allclose(self.lower_bounds, other.lower_bounds, rtol=rtol, atol=0.0)
                     and np.allclose(self.upper_bounds, other.upper_bounds, rtol=rtol, atol=0.0))
 
@@ -335,6 +338,13 @@ def _bounds(name, bounds, n) -> np.ndarray:
         raise ValueError(f"weight windows {name} must be finite and > 0")
     a.flags.writeable = False
     return a
+
+
+def _close_or_none(a, b, rtol) -> bool:
+    """Both None, or both floats within ``rtol``."""
+    if a is None or b is None:
+        return a is None and b is None
+    return math.isclose(a, b, rel_tol=rtol, abs_tol=0.0)
 
 
 def valid_checkpoint_step(v) -> float | None:

@@ -145,7 +145,7 @@ SCENES = [(Medium(1.0, 1.0), 45.0, (-2.125, 2.125, 17)), (Medium(1.0, 0.1, g=0.5
 
 @pytest.mark.parametrize("axis", ["surface", "importance"])
 @pytest.mark.parametrize("medium, theta, grid", SCENES)
-def test_bins_agree_with_the_analog_estimator(medium, theta, grid, axis, bins_chi2):
+def test_bins_agree_with_the_analog_estimator(medium, theta, grid, axis, same_profile):
     """The analog strip tally with the Dwivedi walk (adjoint windows, either axis) against the same tally without
     any variance reduction, at albedo 0.5, α' = 0.3 and grazing 80°, η = 1.3 and 1.5, g up to 0.8:
     chi-square over the bins both resolve (relative error < 30%) lies between its 0.001 and 0.999
@@ -154,11 +154,7 @@ def test_bins_agree_with_the_analog_estimator(medium, theta, grid, axis, bins_ch
     spec = TallySpec(plane_strip=PlaneStrip(grid, width=0.25))
     a = _analog(medium, theta, grid)
     b = simulate(medium, theta, 200_000, 4, tallies=spec, progress=False, variance=DwivediWalk(axis=axis))
-    c, dof, lo, hi = bins_chi2(a, b)
-    assert dof >= 10
-    assert lo < c < hi, (c, dof)
-    (ta, sa), (tb, sb) = a.total(), b.total()
-    assert abs(ta - tb) < 4 * math.hypot(sa, sb), (ta, sa, tb, sb)
+    same_profile(a, b, min_dof=10)
 
 
 def test_one_and_two_threads_are_bit_identical():

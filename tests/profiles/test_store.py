@@ -273,17 +273,18 @@ def test_windows_close_to_tells_rounding_from_a_change():
     from bssrdf_ref import Medium
     from montecarlo import TallySpec
     ww = variance.configuration("adjoint").windows(Medium(1.0, 0.1), TallySpec.default(), 30.0)
-    same = variance.WeightWindows(ww.mesh, ww.lower_bounds * (1 + 2e-16), upper_bound_ratio=4.0,
-                                  max_split=ww.max_split, max_stack=ww.max_stack, max_tracks=ww.max_tracks)
+    def like(lower, **kw):
+        opts = dict(upper_bound_ratio=4.0, max_split=ww.max_split, max_stack=ww.max_stack, max_tracks=ww.max_tracks,
+                    checkpoint_step=ww.checkpoint_step)
+        return variance.WeightWindows(ww.mesh, lower, **{**opts, **kw})
+
+    same = like(ww.lower_bounds * (1 + 2e-16), checkpoint_step=ww.checkpoint_step * (1 + 4e-16))
     assert same.digest() != ww.digest() and ww.close_to(same) and same.close_to(ww)
     one_cell = ww.lower_bounds.copy()
     one_cell[7] *= 1.001
-    for other in (variance.WeightWindows(ww.mesh, one_cell, upper_bound_ratio=4.0, max_split=ww.max_split,
-                                         max_stack=ww.max_stack, max_tracks=ww.max_tracks),
-                  variance.WeightWindows(ww.mesh, ww.lower_bounds, upper_bound_ratio=4.0, max_split=ww.max_split,
-                                         max_stack=ww.max_stack, max_tracks=ww.max_tracks + 1),
-                  variance.WeightWindows(ww.mesh, ww.lower_bounds, upper_bound_ratio=3.0, max_split=ww.max_split,
-                                         max_stack=ww.max_stack, max_tracks=ww.max_tracks)):
+    for other in (like(one_cell), like(ww.lower_bounds, max_tracks=ww.max_tracks + 1),
+                  like(ww.lower_bounds, upper_bound_ratio=3.0), like(ww.lower_bounds, checkpoint_step=None),
+                  like(ww.lower_bounds, checkpoint_step=ww.checkpoint_step * 1.001)):
         assert not ww.close_to(other)
     assert not ww.close_to("windows")
 
