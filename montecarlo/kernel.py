@@ -176,8 +176,8 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     (still unbiased: the family is rouletted as before, never dropped). With the window's
     checkpoint step ℓ (slot ``V_CHECKPOINT``) a flight longer than ℓ mean free paths that does not
     reach the surface first stops after ℓ and meets the window's upper bound there without a
-    collision (a heavy photon is split; none is rouletted); its copies fly on along its direction (:mod:`montecarlo.variance.windows`, "Checkpoints along a
-    flight").
+    collision (a heavy photon is split; none is rouletted); its copies fly on along its direction
+    (:mod:`montecarlo.variance.windows`, "Checkpoints along a flight").
 
     Importance tally (on when the window vector carries a pilot block,
     :func:`montecarlo.variance.pilot.importance_on`): each collision's cell, weight, the family's

@@ -70,8 +70,6 @@ Examples
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from . import adjoint, dwivedi, hooks, pilot, splitting, stored, windows
@@ -184,16 +182,7 @@ def _same_parameters(now: dict, stored: dict, rtol: float = 1e-9) -> bool:
     """Equal keys and values, floats within ``rtol`` (a parameter computed from ``math.log`` and a
     root finder, the Dwivedi ν and the checkpoint step, may differ in the last bits on another
     libm, as the windows' bounds do)."""
-    if now.keys() != stored.keys():
-        return False
-    for k, a in now.items():
-        b = stored[k]
-        if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
-            if not math.isclose(a, b, rel_tol=rtol, abs_tol=0.0):
-                return False
-        elif a != b:
-            return False
-    return True
+    return now.keys() == stored.keys() and all(windows.values_close(a, stored[k], rtol) for k, a in now.items())
 
 
 def first_stored_window(stats: dict, arrays: dict, digest: str | None):

@@ -87,10 +87,10 @@ from .adjoint import AdjointWindows
 from .eigenvalue import NU_MAX, NU_MIN_EXCESS, dwivedi_nu, medium_nu
 from .splitting import Splitting
 from .technique import Technique
-from .windows import CHECKPOINT, GUIDE_SLOTS, V_GUIDE, valid_checkpoint_step
+from .windows import CHECKPOINT, GUIDE_SLOTS, V_GUIDE
 
-__all__ = ["DwivediWalk", "dwivedi_nu", "dwivedi_flight", "dwivedi_survival", "dwivedi_direction", "importance_axes", "GUIDES",
-           "TECHNIQUE"]
+__all__ = ["DwivediWalk", "dwivedi_nu", "dwivedi_flight", "dwivedi_survival", "dwivedi_direction", "importance_axes",
+           "GUIDES", "TECHNIQUE"]
 
 #: guide kind codes in the kernel vector's slot V_GUIDE (0: no guide), by the ``axis`` option:
 #: "surface" (one axis, the normal, and one ν) and "importance" (an axis and a ν per window cell,
@@ -174,8 +174,7 @@ class DwivediWalk(Technique):
                     math.isfinite(nu) and 1.0 < nu <= NU_MAX):
                 raise ValueError(f"dwivedi nu must be a number in (1, {NU_MAX:g}]; got {nu!r}")
         wcfg = self._window_config()
-        if wcfg is not None:
-            wcfg.resolve(medium, tallies)
+        window_params = {} if wcfg is None else wcfg.resolve(medium, tallies)
         if self.axis not in GUIDES:
             raise ValueError(f"dwivedi axis must be one of {sorted(GUIDES)}; got {self.axis!r}")
         if self.axis == "importance" and self.window_method != "adjoint":
@@ -183,8 +182,9 @@ class DwivediWalk(Technique):
         out = {"nu": float(max(nu, 1.0 + NU_MIN_EXCESS)), "p_direction": float(p_direction),
                "p_distance": float(self.p_distance), "window_method": self.window_method, "axis": self.axis,
                "sigma_t": float(medium.sigma_t)}
-        c = valid_checkpoint_step(self.checkpoint) if self.window_method == "adjoint" else None
-        return out if c is None else {**out, "checkpoint_step": c * medium_nu(medium)}
+        if "checkpoint_step" in window_params:  # the adjoint windows' step, resolved by them
+            out["checkpoint_step"] = window_params["checkpoint_step"]
+        return out
 
     def windows(self, medium, tallies, theta_i: float = 0.0):
         """The weight windows of ``window_method`` (None for ``"none"``)."""

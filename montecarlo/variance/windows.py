@@ -29,11 +29,12 @@ its window's upper bound there is split (the copies keep its direction), and a n
 drawn from the point. A checkpoint never roulettes: that would thin the uncollided beam before
 its first collision, where the single-scattering order is scored (tried: the single order's far
 bins of ketchup g at 45° then came out 7 standard errors below the exact first order, with
-error bars that did not show it); a light photon waits for its next collision's window. Unbiased: the classical free path is memoryless, so the remainder of a flight that went
-past ℓ is again exponential; a guided flight (:mod:`montecarlo.variance.dwivedi`) takes the
-factor of the event "past ℓ", the survival ratio e^(-σt ℓ) / P_mix(s > ℓ), and draws its
-remainder afresh. No collision happens at a checkpoint (no absorption, scattering order or
-next-event score).
+error bars that did not show it); a light photon waits for its next collision's window.
+Unbiased: the classical free path is memoryless, so the remainder of a flight that went past ℓ
+is again exponential; a guided flight (:mod:`montecarlo.variance.dwivedi`) takes the factor of
+the event "past ℓ", the survival ratio e^(-σt ℓ) / P_mix(s > ℓ), and draws its remainder
+afresh. No collision happens at a checkpoint (no absorption, scattering order or next-event
+score).
 
 The kernel vector (float64): ``[mesh kind, survival ratio, max split, max waiting copies, number
 of cells, max tracks per photon (0: no cap), start of the pilot block (0: no importance tally,
@@ -58,7 +59,8 @@ from ..rng import uniform
 
 __all__ = ["WeightWindows", "WindowGenerator", "apply_window", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
            "V_CELLS", "V_MAX_TRACKS", "MESH_TYPES", "register_mesh", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector",
-           "MESH_KINDS", "V_GUIDE", "GUIDE_SLOTS", "V_PILOT", "V_CHECKPOINT", "valid_checkpoint_step", "CHECKPOINT"]
+           "MESH_KINDS", "V_GUIDE", "GUIDE_SLOTS", "V_PILOT", "V_CHECKPOINT", "valid_checkpoint_step", "CHECKPOINT",
+           "values_close"]
 
 # kernel vector layout
 V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS, V_MAX_TRACKS, V_PILOT, V_CHECKPOINT = range(8)
@@ -270,7 +272,7 @@ class WeightWindows:
             return False
         same = (self.mesh.to_dict() == other.mesh.to_dict() and self.survival_ratio == other.survival_ratio
                 and self.max_split == other.max_split and self.max_stack == other.max_stack
-                and self.max_tracks == other.max_tracks and _close_or_none(self.checkpoint_step, other.checkpoint_step, rtol))
+                and self.max_tracks == other.max_tracks and values_close(self.checkpoint_step, other.checkpoint_step, rtol))
         return bool(same and np.allclose(self.lower_bounds, other.lower_bounds, rtol=rtol, atol=0.0)
                     and np.allclose(self.upper_bounds, other.upper_bounds, rtol=rtol, atol=0.0))
 
@@ -340,11 +342,13 @@ def _bounds(name, bounds, n) -> np.ndarray:
     return a
 
 
-def _close_or_none(a, b, rtol) -> bool:
-    """Both None, or both floats within ``rtol``."""
-    if a is None or b is None:
-        return a is None and b is None
-    return math.isclose(a, b, rel_tol=rtol, abs_tol=0.0)
+def values_close(a, b, rtol: float = 1e-9) -> bool:
+    """``a`` a float and ``b`` a number within ``rtol`` of it, or else ``a == b``: how a value
+    computed again (a bound, a step, a resolved parameter, whose last bits depend on the machine's
+    libm) is compared with the one stored."""
+    if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
+        return math.isclose(a, b, rel_tol=rtol, abs_tol=0.0)
+    return a == b
 
 
 def valid_checkpoint_step(v) -> float | None:
