@@ -97,6 +97,16 @@ _VOV_CRITICAL = ((8, 0.5950), (12, 0.6315), (16, 0.6136), (24, 0.5437), (32, 0.4
 #: and with it the VOV's excess over a normal bin's, halves
 FLAG_GROWTH = 2.0
 
+#: the next round's sizing (:func:`next_round`): no margin over the 1/sqrt(N) law, and a top-up as
+#: small as a tenth of the photons done. The error reached is the largest of many bins' error
+#: estimates, each uncertain by ~1/sqrt(2 B) (B batches), so it already runs above the true
+#: largest error: that bias is the margin. ``benchmarks/bench_round_sizing.py`` simulates target
+#: runs of 64 bins (normal batch sums, 64 batches): this sizing used 1.05-1.11x the photons of a run
+#: stopped at the first 2% step that meets the target, against 1.15-1.24x for a 10% margin with
+#: rounds of at least half the photons done, at half a round more per run
+SIZING_MARGIN = 1.0
+MIN_GROWTH = 1.1
+
 SPATIAL = ("plane_nee", "plane_strip", "plane_sector", "radial", "map2d")
 PLANE = ("plane_nee", "plane_strip", "plane_sector")
 
@@ -426,7 +436,7 @@ class TargetStatus:
         if target.total_error is not None:
             ratio = max(ratio, self.total_reached / target.total_error)
         if not self.flags_met(target):
-            ratio = max(ratio, math.sqrt(FLAG_GROWTH / 1.1))
+            ratio = max(ratio, math.sqrt(FLAG_GROWTH / SIZING_MARGIN))
         return ratio
 
     def unmet(self, target: Target) -> list[str]:
@@ -476,15 +486,17 @@ def target_status(target: Target, tallies, values: dict, total: tuple[float, flo
                         total_reached=math.inf if total is None else relative_error(*total))
 
 
-def next_round(photons_done: int, ratio: float, target: Target) -> int:
+def next_round(photons_done: int, ratio: float, target: Target, margin: float = SIZING_MARGIN,
+               min_growth: float = MIN_GROWTH) -> int:
     """Photons of the next round: enough for the 1/sqrt(N) law to bring the error reached from
-    ``ratio`` times the target down to it (+10%, :meth:`TargetStatus.sizing_ratio`), at least half
-    and at most seven times the photons done so far, within ``max_photons``."""
+    ``ratio`` times the target down to it (times ``margin``, :meth:`TargetStatus.sizing_ratio`),
+    at least ``min_growth`` - 1 and at most seven times the photons done so far, within
+    ``max_photons``. An infinite ratio (no error known yet) asks for three times the photons done."""
     if math.isfinite(ratio):
-        grow = min(8.0, max(1.5, 1.1 * ratio ** 2))
+        grow = min(8.0, max(min_growth, margin * ratio ** 2))
     else:
         grow = 4.0
-    n = int(math.ceil(photons_done * (grow - 1.0)))
+    n = int(math.ceil(photons_done * (grow - 1.0) - 1e-6))  # not one photon more for a rounding error
     return max(0, min(n, target.max_photons - photons_done))
 
 

@@ -410,7 +410,8 @@ def test_target_validates_max_flagged_and_rounds_the_allowance_down():
 def test_flags_above_the_allowance_leave_a_target_unmet_and_double_the_next_round():
     """Every bin at its error, one of four flagged: met without ``max_flagged``, met at 25%,
     not met at 24% (none allowed of 4); the next round then doubles the photons (and no more
-    when the errors are far from met), and ``unmet`` names the flags alone."""
+    when the errors are far from met; a tenth more where only the errors size it), and ``unmet``
+    names the flags alone."""
     from montecarlo.precision import next_round, target_status
 
     spec = TallySpec(plane_strip=PlaneStrip((-2.0, 2.0, 4), 0.5))
@@ -420,7 +421,7 @@ def test_flags_above_the_allowance_leave_a_target_unmet_and_double_the_next_roun
     assert st.is_met(Target(0.05)) and st.is_met(loose) and not st.is_met(strict)
     assert st.bins_met(strict) and not st.flags_met(strict)
     assert next_round(10_000, st.sizing_ratio(strict), strict) == 10_000
-    assert next_round(10_000, st.sizing_ratio(Target(0.05)), Target(0.05)) == 5_000
+    assert next_round(10_000, st.sizing_ratio(Target(0.05)), Target(0.05)) == 1_000
     (why,) = st.unmet(strict)
     assert why.startswith("the flags (1 of the 4 counted bins flagged heavy-tailed against at most 0)")
     far = target_status(strict, spec, {"plane_strip": (np.ones(4), np.full(4, 0.15), values["plane_strip"][2])})
@@ -444,3 +445,19 @@ def test_a_flag_target_keeps_the_run_going_until_the_flags_clear():
     assert not flag.any()
     assert "at most 0 allowed" in waits.target_line()
 
+
+
+def test_the_next_round_follows_the_inverse_square_root_law_with_a_small_top_up():
+    """A round sized from error ratio r brings N to r² N, so an error falling as 1/sqrt(N) lands
+    on the target; a run just short of it adds a tenth, a far one at most seven times the photons
+    done, and an unknown error three times; the photon cap holds."""
+    from montecarlo.precision import next_round
+
+    t = Target(0.01)
+    for r in (1.2, 1.7, 2.5):
+        n = next_round(1_000_000, r, t)
+        assert 0.01 * r / math.sqrt((1_000_000 + n) / 1_000_000) == pytest.approx(0.01, rel=1e-6)
+    assert next_round(1_000_000, 1.01, t) == 100_000
+    assert next_round(1_000_000, 40.0, t) == 7_000_000
+    assert next_round(1_000_000, math.inf, t) == 3_000_000
+    assert next_round(1_000_000, 2.0, Target(0.01, max_photons=2_500_000)) == 1_500_000
