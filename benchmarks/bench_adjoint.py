@@ -105,7 +105,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", nargs="+", default=None)
     ap.add_argument("--set", choices=sorted(SETS), default="pilots", help="the scene set when --scenes is not given")
     ap.add_argument("--techniques", nargs="+", default=["splitting", "adjoint", "pilot", "dwivedi"],
-                    choices=["splitting", "adjoint", "dwivedi"])
+                    choices=["splitting", "adjoint", "pilot", "dwivedi"])
     ap.add_argument("--dwivedi", nargs="*", default=[], metavar="KEY=VALUE", help="options of DwivediWalk")
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--repeat", type=int, default=1)

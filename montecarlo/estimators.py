@@ -13,7 +13,7 @@ from __future__ import annotations
 from bssrdf_ref.medium import Medium
 
 __all__ = ["choose", "choose_variance", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO", "PILOT_FROM_THETA",
-           "PILOT_FROM_G", "DWIVEDI_FROM_ALBEDO", "DWIVEDI_BELOW_ALBEDO", "DWIVEDI_FROM_THETA"]
+           "PILOT_FROM_G"]
 
 
 #: beyond this many transport mean free paths of counted range, the per-bin next-event tally
@@ -22,57 +22,39 @@ __all__ = ["choose", "choose_variance", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBED
 PER_BIN_BEYOND_MFP = 24.0
 
 #: below this reduced albedo, from this incidence angle (degrees) or from this asymmetry g, the
-#: windows learnt from pilot rounds (the dipole adjoint is poor at low albedo, at grazing light
-#: and for forward scattering; benchmarks/estimators.md), except where the Dwivedi walk is the pick
-PILOT_BELOW_ALBEDO = 0.5
+#: windows learnt from pilot rounds; the dipole adjoint's windows elsewhere (benchmarks/estimators.md,
+#: "The rule in target runs, with checkpoints"). Measured in target runs with every window's flight
+#: checkpoints, 40 scenes at α' 0.3-0.91: pilot windows sooner than the adjoint's at α' <= 0.5 in 16
+#: of 20 (the σa = 1 panels at 45-60°: 13.9-17.0 s against 23.2-43.8 s), the adjoint's sooner at
+#: α' >= 0.7 in 16 of 19 (the σa = 0.1 panels: 10.6-20.9 s against 20.7-28.0 s); between 0.5 and
+#: 0.7 only jensen-skin1-b at 45° (0.68) was measured, where the pilot windows were sooner (1.9 s
+#: against 3.7 s). The Dwivedi walk was the fastest in none of the 40 (and in 1 of 22 scenes
+#: measured before, by 1.05x), so no scene picks it
+PILOT_BELOW_ALBEDO = 0.6
 PILOT_FROM_THETA = 75.0
 PILOT_FROM_G = 0.5
-
-#: the Dwivedi walk inside the dipole adjoint windows (isotropic media, g < PILOT_FROM_G) where
-#: DWIVEDI_FROM_ALBEDO <= α' < DWIVEDI_BELOW_ALBEDO and DWIVEDI_FROM_THETA <= θi < PILOT_FROM_THETA.
-#: Measured (benchmarks/estimators.md, "Dwivedi walk in target runs", and the 52 references traced
-#: with it): at oblique incidence the walk reached the target sooner in 22 of 36 catalogue scenes
-#: (geometric mean 1.5x; 27 met against 21) and in 9 of 10 target runs at α' 0.3-0.91; at normal
-#: incidence it gained nothing (8 of 16 catalogue scenes sooner, geometric mean 0.86x, 9 met
-#: against 11; 5 of 6 target runs sooner; 1.0x over the 22) and flagged more bins; at α' >= 0.96
-#: the windows alone were 1.4-2.1x sooner, at α' <= 0.1 the pilot windows 1.3-13x sooner in 5 of 6
-#: runs. No scene was measured between 0° and 30° or between α' 0.1 and 0.3.
-DWIVEDI_FROM_ALBEDO = 0.3
-DWIVEDI_BELOW_ALBEDO = 0.95
-DWIVEDI_FROM_THETA = 15.0
 
 
 def choose_variance(medium: Medium, theta_i: float) -> tuple[str, str]:
     """(technique of :mod:`montecarlo.variance`, why) for a scene (benchmarks/estimators.md):
 
-    * θi >= :data:`PILOT_FROM_THETA` or g >= :data:`PILOT_FROM_G`: ``"pilot"`` (windows learnt from
-      pilot rounds of the run), where the diffusion dipole is a poor adjoint;
-    * :data:`DWIVEDI_FROM_ALBEDO` <= α' < :data:`DWIVEDI_BELOW_ALBEDO` at θi >= :data:`DWIVEDI_FROM_THETA`:
-      ``"dwivedi"`` (the Dwivedi walk, free paths and directions biased along the adjoint's
-      importance gradient, inside the dipole adjoint's windows), where the far field of an
-      isotropic medium of moderate albedo lit obliquely needs the directional importance that
-      spatial windows cannot give;
-    * else α' < :data:`PILOT_BELOW_ALBEDO`: ``"pilot"``;
-    * else (albedo at least 0.5, or at least 0.95 lit obliquely): ``"adjoint"`` (FW-CADIS windows
-      from the dipole adjoint), which needs no pilot rounds and whose windows are known before the
-      run (their digest is in the run's inputs).
+    * α' < :data:`PILOT_BELOW_ALBEDO`, θi >= :data:`PILOT_FROM_THETA` or g >= :data:`PILOT_FROM_G`:
+      ``"pilot"`` (windows learnt from pilot rounds of the run), where the diffusion dipole is a
+      poor adjoint;
+    * else (albedo at least 0.6, not grazing, g < 0.5): ``"adjoint"`` (FW-CADIS windows from the
+      dipole adjoint), which needs no pilot rounds and whose windows are known before the run
+      (their digest is in the run's inputs).
 
-    Measured on 21 scenes, worst counted bin's figure of merit against lateral splitting (today's
-    rule before issue 15): the pick among splitting, adjoint and pilot windows is never below 0.8x
-    and within 4x of the best technique measured (1.3-87x over splitting, median 4.3x); the Dwivedi
-    walk against those windows in 25 target runs, each scene to its own target, and on the 52
-    catalogue scenes traced with it (:data:`DWIVEDI_FROM_THETA`'s comment).
+    Both with their flight checkpoints. Measured against lateral splitting (the rule before
+    issue 15), worst counted bin's figure of merit at fixed time on 21 scenes: the pick is 2.4-2259x
+    and within 4x of the best technique; in target runs on 40 scenes (the 36 the Dwivedi walk was
+    picked for and α' = 0.5 at 0°): the pick's seconds to the whole target within 1.2x of the
+    fastest technique's in 36 and at most 2.1x (:data:`PILOT_BELOW_ALBEDO`'s comment).
     """
     a = medium.albedo_reduced
-    if theta_i >= PILOT_FROM_THETA or medium.g >= PILOT_FROM_G:
-        return "pilot", (f"pilot windows: θi >= {PILOT_FROM_THETA:g}° or g >= {PILOT_FROM_G:g}, where the "
-                         "dipole adjoint is poor")
-    if DWIVEDI_FROM_ALBEDO <= a < DWIVEDI_BELOW_ALBEDO and theta_i >= DWIVEDI_FROM_THETA:
-        return "dwivedi", (f"Dwivedi walk in the dipole adjoint windows: {DWIVEDI_FROM_ALBEDO:g} <= α' < "
-                           f"{DWIVEDI_BELOW_ALBEDO:g}, {DWIVEDI_FROM_THETA:g}° <= θi < {PILOT_FROM_THETA:g}°, "
-                           f"g < {PILOT_FROM_G:g}")
-    if a < PILOT_BELOW_ALBEDO:
-        return "pilot", f"pilot windows: α' < {PILOT_BELOW_ALBEDO:g}, where the dipole adjoint is poor"
+    if a < PILOT_BELOW_ALBEDO or theta_i >= PILOT_FROM_THETA or medium.g >= PILOT_FROM_G:
+        return "pilot", (f"pilot windows: α' < {PILOT_BELOW_ALBEDO:g}, θi >= {PILOT_FROM_THETA:g}° or "
+                         f"g >= {PILOT_FROM_G:g}, where the dipole adjoint is poor")
     return "adjoint", (f"dipole adjoint windows: α' >= {PILOT_BELOW_ALBEDO:g}, θi < {PILOT_FROM_THETA:g}°, "
                        f"g < {PILOT_FROM_G:g}")
 

@@ -1,8 +1,8 @@
 """montecarlo.estimators.choose against the measured tables of window techniques
-(benchmarks/estimators.md, "Window techniques measured again", fixed time against lateral
-splitting, and "Dwivedi walk in target runs", each scene to its own target): the tables record
-what the rule picks, and on every measured scene the pick holds the issue's floor and is near the
-best measured.
+(benchmarks/estimators.md, "Every technique against lateral splitting, with checkpoints", fixed
+time, and "The rule in target runs, with checkpoints", each scene to its own target): the tables
+record what the rule picks, and on every measured scene the pick holds the issue's floor and is
+near the best measured.
 
 The figures are those of the benchmark run, not of this test (no tracing here): the test fails
 when the rule changes without the table, or when a rule does worse on the measured scenes than
@@ -17,13 +17,16 @@ import profiles
 from montecarlo.estimators import choose
 
 TABLE = Path(__file__).resolve().parents[2] / "benchmarks" / "estimators.md"
-SECTION = "## Window techniques measured again"
-TARGET_SECTION = "## Dwivedi walk in target runs"
+SECTION = "## Every technique against lateral splitting, with checkpoints"
+TARGET_SECTION = "## The rule in target runs, with checkpoints"
 #: the issue's floor: never below 0.8x the FOM of today's rule (lateral splitting)
 FLOOR = 0.8
 #: a short run's worst-bin FOM is uncertain by about a factor 2 (benchmarks/estimators.md); the
 #: pick must be within this factor of the best measured technique
 NEAR_BEST = 4.0
+#: target runs are judged by t*, the seconds to the whole target at the run's figure of merit,
+#: which is free of the rounds' granularity; the pick must be within this factor of the fastest
+TARGET_NEAR_BEST = 2.5
 
 
 def _table(section: str) -> tuple[list, list]:
@@ -48,14 +51,16 @@ def _rows() -> dict:
 
 
 def _target_rows() -> dict:
-    """{scene: {technique: FOM in a target run / the first technique's, "choose": the pick
-    recorded}} of the target-run table (benchmarks/estimators.md, :data:`TARGET_SECTION`)."""
+    """{scene: {technique: 1 / t* (t*: seconds to the scene's whole target by the run's figure of
+    merit), "choose": the pick recorded}} of the target-run table (:data:`TARGET_SECTION`)."""
     cols, rows = _table(TARGET_SECTION)
     out = {}
     for cells in rows:
-        first, second = (t.strip() for t in cells[cols.index("techniques")].split(","))
-        ratio = float(cells[cols.index("FOM second / first")].rstrip("x"))
-        out[cells[0]] = {first: 1.0, second: ratio, "choose": cells[cols.index("choose")]}
+        row = {"choose": cells[cols.index("choose")]}
+        for c, v in zip(cols, cells):
+            if c.endswith(": t* s"):
+                row[c[:-len(": t* s")]] = 1.0 / float(v.split()[0])
+        out[cells[0]] = row
     return out
 
 
@@ -108,13 +113,13 @@ def test_the_target_run_table_records_the_rule():
 
 
 def _target_holds(rows: dict, pick) -> list[str]:
-    """Target runs (one each, the scene's own target and time limit): the pick is within
-    :data:`NEAR_BEST` (a single run's noise) of the better technique measured on the row."""
+    """Target runs (the scene's own target and time limit): the pick's t* is within
+    :data:`TARGET_NEAR_BEST` of the fastest technique measured on the row."""
     bad = []
     for name, row in rows.items():
         fom = {k: v for k, v in row.items() if k != "choose"}
-        if pick(name) in fom and fom[pick(name)] * NEAR_BEST < max(fom.values()):
-            bad.append(f"{name}: {pick(name)} {fom[pick(name)]:.2f}x of the first (best {max(fom.values()):.2f}x)")
+        if pick(name) in fom and fom[pick(name)] * TARGET_NEAR_BEST < max(fom.values()):
+            bad.append(f"{name}: {pick(name)} t* {1 / fom[pick(name)]:.3g} s (fastest {1 / max(fom.values()):.3g} s)")
     return bad
 
 
@@ -122,8 +127,8 @@ def test_the_rule_is_the_faster_to_the_target():
     assert _target_holds(_target_rows(), _pick) == []
 
 
-@pytest.mark.parametrize("technique", ["adjoint", "dwivedi"])
+@pytest.mark.parametrize("technique", ["adjoint", "pilot", "dwivedi"])
 def test_one_window_technique_everywhere_fails_the_target_runs(technique):
-    """The Dwivedi walk everywhere, or the adjoint windows alone everywhere, fails on the
-    target runs: each is measured behind the other by more than the floor on some scene."""
+    """The adjoint windows, the pilot windows or the Dwivedi walk everywhere fails on the target
+    runs: each is measured behind the fastest by more than the criterion on some scene."""
     assert _target_holds(_target_rows(), lambda name: technique) != []
