@@ -22,6 +22,7 @@ prints a table of t* per technique (medians over the repeats), the fastest, and 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import warnings
@@ -33,6 +34,7 @@ import numpy as np  # noqa: E402
 
 import profiles  # noqa: E402
 from montecarlo import variance  # noqa: E402
+from montecarlo.precision import TargetStatus  # noqa: E402
 
 
 def technique(text: str):
@@ -46,14 +48,18 @@ def technique(text: str):
     return replace(cfg, **kw) if kw else cfg
 
 
-def seconds_to_target(scene, seconds: float, reached: float, total) -> float:
-    """t* = seconds x ρ², ρ = max(reached / error, total / total_error): the seconds this run's
-    figure of merit needs for the scene's whole target."""
-    goal = scene.target()
-    rho = reached / goal.error
-    if goal.total_error is not None:
-        rho = max(rho, (total if total is not None else float("inf")) / goal.total_error)
-    return seconds * rho ** 2
+def seconds_to_target(scene, seconds: float, tg: dict) -> float:
+    """t* = seconds x ρ², ρ the run's distance from the scene's whole target as the stop rule
+    sizes rounds by it (:meth:`~montecarlo.precision.TargetStatus.sizing_ratio`: the larger of
+    error reached / error and total reached / total error), from the run's ``stats["target"]``
+    ``tg``: the seconds this run's figure of merit needs for the target."""
+    def value(key):
+        return math.inf if tg.get(key) is None else tg[key]
+
+    status = TargetStatus(reached=value("error_reached"), unflagged=value("error_unflagged"),
+                          counted=tg["bins_counted"], met=tg["bins_met"], flagged=tg["bins_flagged"],
+                          total_reached=value("total_reached"))
+    return seconds * status.sizing_ratio(scene.target()) ** 2
 
 
 def run(scene, cfg, threads):
@@ -67,7 +73,7 @@ def run(scene, cfg, threads):
     return {"reached": reached, "total": tg.get("total_reached"), "seconds": secs, "met": tg["met"],
             "fom": 1.0 / (reached**2 * secs), "flagged": tg["bins_flagged"], "counted": tg["bins_counted"],
             "tracks": res.stats["tracks"] / res.photons,
-            "t_star": seconds_to_target(scene, secs, reached, tg.get("total_reached"))}
+            "t_star": seconds_to_target(scene, secs, tg)}
 
 
 def main(argv=None) -> int:

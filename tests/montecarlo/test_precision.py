@@ -446,7 +446,6 @@ def test_a_flag_target_keeps_the_run_going_until_the_flags_clear():
     assert "at most 0 allowed" in waits.target_line()
 
 
-
 def test_the_next_round_follows_the_inverse_square_root_law_with_a_small_top_up():
     """A round sized from error ratio r brings N to r² N, so an error falling as 1/sqrt(N) lands
     on the target; a run just short of it adds a tenth, a far one at most seven times the photons
