@@ -1,9 +1,9 @@
 """The windows' checkpoint step capped at a number of mean free paths, against the step of one
 importance length ν/σt (``montecarlo.variance.windows``, "Checkpoints along a flight").
 
-Each scene runs the technique ``montecarlo.estimators.choose`` picks for it, with its default
-step and with the step min(ν/σt, ``--cap`` mfp) (the technique's ``checkpoint`` set to cap / ν
-where ν > cap), on the same photons (``--seconds`` times the stored reference's photons per
+Each scene runs the technique ``montecarlo.estimators.choose`` picks for it, with the step of
+one importance length (the adjoint windows' ``far_step`` off) and with the step min(ν/σt,
+``--cap`` mfp) (the technique's ``checkpoint`` set to cap / ν where ν > cap), on the same photons (``--seconds`` times the stored reference's photons per
 second), 256 batches, seeds 11 and 12, the two alternated. It prints the geometric mean over the
 seeds of capped / default for the seconds and for the figure of merit 1 / (relative error² x
 seconds) of the bin at the target's quantile, of the median counted bin and of the total. A
@@ -59,6 +59,8 @@ def main(argv=None) -> int:
         stored = json.loads((profiles.DATA_DIR / f"{name}.json").read_text())
         photons = int(stored["stats"]["photons_per_s"] * a.seconds)
         base = sc.variance
+        if hasattr(base, "far_step"):  # the default: one importance length, whatever the tally's reach
+            base = replace(base, far_step=None)
         nu = medium_nu(sc.medium)
         capped = replace(base, checkpoint=min(base.checkpoint, a.cap / nu))
         out = {"default": [], "capped": []}

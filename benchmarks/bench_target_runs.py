@@ -1,5 +1,7 @@
 """Window techniques as the catalogue runs them: each scene traced to its own target and time
-limit (``profiles.trace_scene``), one technique after another, alternated ``--repeat`` times.
+limit (``profiles.trace_scene``), one technique after another, alternated ``--repeat`` times,
+repeat k with the scene's seed + 1000 k (t* of one seed varies by a third from seed to seed: the
+error reached is the largest of the counted bins' estimated errors, each uncertain by 1/sqrt(2 B)).
 
 Where ``benchmarks/bench_adjoint.py`` gives every technique the same seconds against a target
 that cannot be met (the worst bin's figure of merit), this runs the scene's own target, with its
@@ -62,8 +64,8 @@ def seconds_to_target(scene, seconds: float, tg: dict) -> float:
     return seconds * status.sizing_ratio(scene.target()) ** 2
 
 
-def run(scene, cfg, threads):
-    sc = replace(scene, variance=cfg)
+def run(scene, cfg, threads, k=0):
+    sc = replace(scene, variance=cfg, seed=scene.seed + 1000 * k)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = profiles.trace_scene(sc, threads=threads, progress=False)
@@ -91,9 +93,9 @@ def main(argv=None) -> int:
     for name in args.scenes:
         scene = profiles.scene(name)
         out = {t: [] for t, _ in cfgs}
-        for _ in range(args.repeat):
+        for k in range(args.repeat):
             for t, cfg in cfgs:
-                out[t].append(run(scene, cfg, args.threads))
+                out[t].append(run(scene, cfg, args.threads, k))
         base = np.median([r["fom"] for r in out[cfgs[0][0]]])
         for t, _ in cfgs:
             for r in out[t]:

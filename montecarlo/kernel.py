@@ -177,6 +177,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     checkpoint step ℓ (slot ``V_CHECKPOINT``) a flight longer than ℓ mean free paths that does not
     reach the surface first stops after ℓ and meets the window's upper bound there without a
     collision (a heavy photon is split; none is rouletted); its copies fly on along its direction
+    with free paths of their own, and the photon itself with the rest of its classical free path
     (:mod:`montecarlo.variance.windows`, "Checkpoints along a flight").
 
     Importance tally (on when the window vector carries a pilot block,
@@ -248,6 +249,8 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
         family = 0
         n_vis = 0
         fam_score = 0.0
+        checkpoint = False
+        rest = 0.0
         while True:  # one track (the photon, then each waiting copy)
             tracks += 1
             family += 1
@@ -255,15 +258,20 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                 # ---- hop (hook "flight": a guided free path and its weight factor)
                 if guided:
                     s, f = guided_flight(x, y, z, ux, uy, uz, sigma_t, wp, rng)
+                elif checkpoint:  # the rest of the flight the last checkpoint stopped
+                    s = rest
+                    f = 1.0
                 else:
                     s = hop_length(sigma_t, rng)
                     f = 1.0
                 # ---- window checkpoint: a flight past the step stops there, unless the surface comes first
                 checkpoint = s > step and not (uz > 0.0 and z + step * uz >= 0.0)
                 if checkpoint:
-                    s = step
                     if guided:
                         f = guided_survival(x, y, z, ux, uy, uz, step, sigma_t, wp)
+                    else:  # the classical flight flies on with its remainder, again exponential
+                        rest = s - step
+                    s = step
                 if guided:
                     absorbed -= (f - 1.0) * w
                     roulette -= (f - 1.0) * w
@@ -405,6 +413,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
             uz = stack[sp, 5]
             w = stack[sp, 6]
             n = np.int64(stack[sp, 7])
+            checkpoint = False  # a copy draws its own free path
 
     diag[D_ESCAPED] += escaped
     diag[D_ABSORBED] += absorbed

@@ -30,6 +30,7 @@ import numpy as np
 from scipy import stats
 
 from bssrdf_ref.models import DomainWarning, Model, builtin_model_names, get_model
+from montecarlo.precision import batch_covariance
 
 from .catalogue import scenes
 from .compare import Comparison, compare, model_bin_averages, reference_order
@@ -37,6 +38,7 @@ from .store import DATA_DIR, Reference, load
 
 __all__ = ["TOLERANCES", "RECORDS", "ALPHA_PAIR", "Measured", "Tolerance", "Record", "Drift",
            "tolerances", "in_domain", "measure_pair", "record_of", "records", "write_records", "drift", "drift_of",
+           "bin_correlation",
            "check", "nonfinite_message", "measure", "summary", "builtin_models", "MUTATIONS", "Mutant"]
 
 TOLERANCES = Path(__file__).with_name("tolerances.toml")
@@ -155,8 +157,10 @@ class Drift:
 
     ``chi2`` over the ``bins`` compared both then and now, of z = (r_now - r_rec) / sigma with
     sigma = (1 + r_rec) sqrt(s_rec² + s_now² + a_rec² + a_now²) (s: the reference's relative
-    standard errors, a: the bin averages' relative error estimates); ``shift``: the inverse-variance weighted mean of
-    (r_now - r_rec)/(1 + r_rec) over its standard error (the test for a change of scale).
+    standard errors, a: the bin averages' relative error estimates); ``shift``: the
+    inverse-variance weighted mean of (r_now - r_rec)/(1 + r_rec) over its standard error (the test
+    for a change of scale), that standard error with the bins' correlation where it is known
+    (:func:`drift_of`).
     """
 
     bins: int
@@ -193,12 +197,39 @@ def drift(rec: Record, m: Measured, ref: Reference, order: str, alpha: float = A
     keep = np.isfinite(c.rel_error)[rec.bins]
     b = rec.bins[keep]
     return drift_of(rec.rel_error[keep], rec.ref_rel_se[keep], rec.curve_rel_err[keep],
-                    c.rel_error[b], _ref_rel_se(ref, order)[b], m.curve_rel_err[b], ref.x[b], alpha)
+                    c.rel_error[b], _ref_rel_se(ref, order)[b], m.curve_rel_err[b], ref.x[b], alpha,
+                    corr=bin_correlation(ref, order, b))
 
 
-def drift_of(r0, s0, a0, r1, s1, a1, x, alpha: float = ALPHA_PAIR) -> Drift:
+def bin_correlation(ref: Reference, order: str, bins: np.ndarray) -> np.ndarray | None:
+    """The correlation matrix of the reference's profile in ``bins`` (indices into its x bins),
+    from the per-batch sums its run kept (:meth:`montecarlo.Result.batch_sums`, the ``all`` view
+    only); None for another order or a run that kept none. Next-event bins are correlated: one
+    vertex scores into every bin in reach, so a single photon family moves neighbouring bins together."""
+    if order != "all" or len(bins) < 2:
+        return None
+    got = ref.result.batch_sums(ref.plane_tally)
+    if got is None:
+        return None
+    sums, n_b = got
+    _, cov = batch_covariance(np.asarray(sums)[:, np.asarray(bins)], n_b)
+    sd = np.sqrt(np.diag(cov))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        corr = cov / np.outer(sd, sd)
+    ok = np.isfinite(corr)
+    return np.where(ok, corr, np.eye(len(bins)))
+
+
+def drift_of(r0, s0, a0, r1, s1, a1, x, alpha: float = ALPHA_PAIR, corr=None) -> Drift:
     """The :class:`Drift` of per-bin relative errors ``r1`` (reference relative standard errors
-    ``s1``, bin-average relative error estimates ``a1``) from ``r0`` (``s0``, ``a0``), at ``x``."""
+    ``s1``, bin-average relative error estimates ``a1``) from ``r0`` (``s0``, ``a0``), at ``x``.
+
+    ``corr``: the correlation matrix of the reference's errors across the bins (None: independent
+    bins), taken to be the same for the recorded reference and the present one (one scene, one
+    estimator). The shift's variance is then wᵀ(S0 R S0 + S1 R S1 + A)w with the weights w = 1/τ²
+    (S the diagonal of the relative standard errors, A that of the bin averages' squared error
+    estimates), which for R = I is Σ w: correlated bins that move together by their shared noise
+    do not pass for a change of scale. The chi-square keeps the independent-bin null."""
     r0, s0, a0, r1, s1, a1, x = (np.asarray(v, dtype=float) for v in (r0, s0, a0, r1, s1, a1, x))
     if r0.size == 0:
         return Drift(0, math.nan, math.nan, math.nan, alpha)
@@ -209,7 +240,15 @@ def drift_of(r0, s0, a0, r1, s1, a1, x, alpha: float = ALPHA_PAIR) -> Drift:
         u = np.where(d == 0, 0.0, d / scale)  # a model at 0 then and now has not moved
     z = u / tau
     w = 1 / tau**2
-    shift = float(np.sum(u * w) / np.sqrt(np.sum(w)))
+    if corr is None:
+        var = float(np.sum(w))
+    else:
+        R = np.asarray(corr, dtype=float)
+        if R.shape != (r0.size, r0.size):
+            raise ValueError(f"corr must be ({r0.size}, {r0.size}); got {R.shape}")
+        c0, c1 = w * s0, w * s1
+        var = float(c0 @ R @ c0 + c1 @ R @ c1 + np.sum(w * w * (a0**2 + a1**2)))
+    shift = float(np.sum(u * w) / np.sqrt(var))
     return Drift(int(r0.size), float(np.sum(z * z)), shift, float(x[np.argmax(np.abs(z))]), alpha)
 
 

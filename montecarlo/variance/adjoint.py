@@ -45,7 +45,16 @@ from .eigenvalue import medium_nu
 from .technique import Technique
 from .windows import CHECKPOINT, V_MESH, WeightWindows, WindowGenerator, register_mesh, valid_checkpoint_step
 
-__all__ = ["AdjointWindows", "DepthLateral", "depth_lateral_cell", "dipole_green", "TECHNIQUE"]
+__all__ = ["AdjointWindows", "DepthLateral", "depth_lateral_cell", "dipole_green", "TECHNIQUE", "FAR_STEP"]
+
+#: the checkpoint step, in mean free paths, of windows whose plane tally reaches beyond one
+#: importance length ν/σt (:class:`AdjointWindows`), where ν/σt is longer: there the bins span
+#: several of the far field's e-folds, and a photon that flies across a few mean free paths of
+#: them is split on the way. Measured in target runs (benchmarks/heavy_tail.md, "A shorter step
+#: where the tally reaches the far field"): the σa = 0.01 panels (ν = 5.8, 16 mfp) reach their
+#: targets 1.1-1.7x sooner with 2 mfp than with ν, and sooner than with 1 mfp (at 45°: 16.3 s,
+#: 21.6 s and 27.2 s, medians of four seeds)
+FAR_STEP = 2.0
 
 # mesh parameter slots in the kernel vector (after V_MESH)
 M_X0, M_INV_DX, M_NX, M_INV_DY, M_NY, M_INV_DZ, M_NZ = range(7)
@@ -84,7 +93,9 @@ class AdjointWindows(Technique):
     split; ``checkpoint`` the flight, in importance lengths ν/σt (the far-field importance's
     e-folding length, :func:`~montecarlo.variance.eigenvalue.medium_nu`), after which a photon
     meets its window without a collision (None: at collisions only; recorded as the windows'
-    ``checkpoint_step`` in mean free paths, :mod:`montecarlo.variance.windows`).
+    ``checkpoint_step`` in mean free paths, :mod:`montecarlo.variance.windows`); ``far_step`` a
+    shorter step, in mean free paths, for a plane tally that reaches beyond one importance length
+    from the entry point (:data:`FAR_STEP`; None: ``checkpoint`` alone).
     """
 
     nx: int = 66
@@ -98,6 +109,7 @@ class AdjointWindows(Technique):
     max_gain: int = 20
     max_tracks: int = 4096
     checkpoint: float | None = CHECKPOINT
+    far_step: float | None = FAR_STEP
 
     name = "adjoint"
 
@@ -129,7 +141,18 @@ class AdjointWindows(Technique):
             if not (math.isfinite(out[name]) and out[name] >= 0):
                 raise ValueError(f"adjoint {name} must be finite and >= 0; got {out[name]}")
         c = valid_checkpoint_step(self.checkpoint)
-        return out if c is None else {**out, "checkpoint_step": c * medium_nu(medium)}
+        try:
+            far = valid_checkpoint_step(self.far_step)
+        except ValueError:
+            raise ValueError(f"adjoint far_step must be None or a number > 0 (mean free paths); "
+                             f"got {self.far_step!r}") from None
+        if c is None:
+            return out
+        nu = medium_nu(medium)
+        step = c * nu
+        if far is not None and max(abs(out["x0"]), abs(out["x1"])) > nu * mfp:
+            step = min(step, far)
+        return {**out, "checkpoint_step": step}
 
     def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
         """The FW-CADIS windows for ``medium`` and ``tallies`` (module docstring)."""

@@ -120,7 +120,7 @@ class PilotWindows(Technique):
         return AdjointWindows(nx=self.nx, ny=self.ny, nz=self.nz, y_max=self.y_max, depth_max=self.depth_max,
                               r_min=self.r_min, total_weight=self.total_weight, max_split=self.max_split,
                               max_gain=self.max_gain, max_tracks=self.max_tracks,
-                              checkpoint=self.checkpoint)
+                              checkpoint=self.checkpoint, far_step=None)
 
     def resolve(self, medium, tallies) -> dict:
         """The prior's parameters and the pilot's, validated."""

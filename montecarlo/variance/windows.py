@@ -25,16 +25,19 @@ analog transport) arrives with its launch weight in a cell whose window is 1e-4 
 scores there 1e5-1e6 times a typical photon before its first split (measured:
 benchmarks/heavy_tail.md, "Checkpoints along flights"). With ``checkpoint_step`` = ℓ a flight
 longer than ℓ mean free paths stops after ℓ (unless the surface comes first), a photon above
-its window's upper bound there is split (the copies keep its direction), and a new free path is
-drawn from the point. A checkpoint never roulettes: that would thin the uncollided beam before
-its first collision, where the single-scattering order is scored (tried: the single order's far
-bins of ketchup g at 45° then came out 7 standard errors below the exact first order, with
-error bars that did not show it); a light photon waits for its next collision's window.
-Unbiased: the classical free path is memoryless, so the remainder of a flight that went past ℓ
-is again exponential; a guided flight (:mod:`montecarlo.variance.dwivedi`) takes the factor of
-the event "past ℓ", the survival ratio e^(-σt ℓ) / P_mix(s > ℓ), and draws its remainder
-afresh. No collision happens at a checkpoint (no absorption, scattering order or next-event
-score).
+its window's upper bound there is split (the copies keep its direction and draw free paths of
+their own), and the photon flies on with the rest of its free path. A checkpoint never
+roulettes: that would thin the uncollided beam before its first collision, where the
+single-scattering order is scored (tried: the single order's far bins of ketchup g at 45° then
+came out 7 standard errors below the exact first order, with error bars that did not show it);
+a light photon waits for its next collision's window. Unbiased: the classical free path is
+memoryless, so the remainder of a flight that went past ℓ is again exponential and independent
+of the path before, whether the photon keeps it or a copy draws one afresh. Keeping it saves a
+draw and a logarithm a checkpoint: a 1-mfp step on the σa = 0.01 panel at 45° added 36% to the
+seconds of the same photons when every checkpoint drew afresh, 20% with the remainder kept. A
+guided flight (:mod:`montecarlo.variance.dwivedi`) takes the factor of the event "past ℓ", the
+survival ratio e^(-σt ℓ) / P_mix(s > ℓ), and draws its remainder afresh. No collision happens
+at a checkpoint (no absorption, scattering order or next-event score).
 
 The kernel vector (float64): ``[mesh kind, survival ratio, max split, max waiting copies, number
 of cells, max tracks per photon (0: no cap), start of the pilot block (0: no importance tally,

@@ -15,6 +15,7 @@ from montecarlo.rng import batch_states
 from montecarlo.variance import AdjointWindows, DwivediWalk, PilotWindows, WeightWindows
 from montecarlo.variance.dwivedi import dwivedi_flight, dwivedi_survival
 from montecarlo.variance.eigenvalue import dwivedi_nu, medium_nu
+from montecarlo.variance.adjoint import FAR_STEP
 from montecarlo.variance.windows import CHECKPOINT, V_CHECKPOINT
 
 X = (-8.25, 8.25, 33)
@@ -44,18 +45,41 @@ def test_techniques_give_the_step_in_importance_lengths():
     importance (1.0444 mean free paths at α = 0.5, g = 0), recorded only when set."""
     m = Medium(1.0, 1.0)
     assert medium_nu(m) == pytest.approx(dwivedi_nu(0.5))
-    assert AdjointWindows().resolve(m, NEE)["checkpoint_step"] == pytest.approx(CHECKPOINT * 1.0444, abs=1e-4)
-    assert AdjointWindows(checkpoint=2.0).windows(m, NEE, 0.0).checkpoint_step == pytest.approx(2 * 1.0444, abs=1e-4)
+    assert AdjointWindows(far_step=None).resolve(m, NEE)["checkpoint_step"] == pytest.approx(CHECKPOINT * 1.0444,
+                                                                                              abs=1e-4)
+    assert AdjointWindows(checkpoint=2.0, far_step=None).windows(m, NEE, 0.0).checkpoint_step == pytest.approx(
+        2 * 1.0444, abs=1e-4)
     assert "checkpoint_step" not in AdjointWindows(checkpoint=None).resolve(m, NEE)
     g = Medium(1.0, 0.1, g=0.5)  # similarity: ν0(α') σt / σt'
     assert PilotWindows().resolve(g, NEE)["checkpoint_step"] == pytest.approx(dwivedi_nu(0.5 / 0.6) * 1.1 / 0.6)
-    assert DwivediWalk().windows(g, NEE, 30.0).checkpoint_step == pytest.approx(medium_nu(g))
+    assert DwivediWalk().windows(g, NEE, 30.0).checkpoint_step == pytest.approx(min(medium_nu(g), FAR_STEP))
     assert "checkpoint_step" not in DwivediWalk(window_method="splitting", axis="surface").resolve(m, NEE)
     with pytest.raises(ValueError, match="checkpoint needs window_method 'adjoint'"):
         DwivediWalk(window_method="splitting", axis="surface", checkpoint=0.5).resolve(m, NEE)
     for bad in (0.0, -1.0, math.nan, "1"):
         with pytest.raises(ValueError, match="checkpoint"):
             AdjointWindows(checkpoint=bad).resolve(m, NEE)
+
+
+def test_a_tally_reaching_beyond_one_importance_length_takes_the_far_step():
+    """At α' = 0.99 one importance length is 5.8 mean free paths: a plane tally reaching 8.25 of
+    them gets checkpoints every FAR_STEP, one reaching 4.25 keeps ν; so does a tally at α = 0.5
+    (ν = 1.04) when FAR_STEP is longer than ν, and the pilot windows' prior, which has no far step."""
+    m = Medium(1.0, 0.01)  # mean free path 1/1.01
+    nu = medium_nu(m)
+    assert 5.7 < nu < 5.9 and FAR_STEP < nu
+    near = TallySpec(plane_nee=PlaneNEE((-4.25, 4.25, 17)))
+    assert AdjointWindows().resolve(m, NEE)["checkpoint_step"] == FAR_STEP
+    assert AdjointWindows().windows(m, NEE, 45.0).checkpoint_step == FAR_STEP
+    assert AdjointWindows().resolve(m, near)["checkpoint_step"] == pytest.approx(nu)
+    assert AdjointWindows(far_step=None).resolve(m, NEE)["checkpoint_step"] == pytest.approx(nu)
+    assert AdjointWindows(far_step=0.5).resolve(m, NEE)["checkpoint_step"] == 0.5
+    assert AdjointWindows(far_step=9.0).resolve(m, NEE)["checkpoint_step"] == pytest.approx(nu)  # never longer
+    assert PilotWindows().resolve(m, NEE)["checkpoint_step"] == pytest.approx(nu)
+    assert "checkpoint_step" not in AdjointWindows(checkpoint=None).resolve(m, NEE)
+    for bad in (0.0, -1.0, math.nan, math.inf, True, "1"):
+        with pytest.raises(ValueError, match="adjoint far_step"):
+            AdjointWindows(far_step=bad).resolve(m, NEE)
 
 
 @njit  # not cached: numba would not see a change in the dwivedi module it calls

@@ -119,6 +119,48 @@ def test_record_check_false_failure_rate_by_simulation():
     assert lo <= fails <= hi, f"{fails} of {n} simulated regenerations fail at alpha = {alpha} ([{lo}, {hi}])"
 
 
+def test_the_shift_of_correlated_bins_keeps_its_false_failure_rate():
+    """Next-event bins share their noise (one vertex scores into every bin in reach). Simulated:
+    30 bins whose reference errors are equicorrelated (rho = 0.3, 1'R1/k = 9.7) and drawn twice,
+    4,000 times. With the correlation given, the shift exceeds its alpha = 0.05 limit at its
+    nominal alpha/2 (the count within the binomial 1e-6 quantiles); treated as independent bins,
+    the same draws would fail it 16 times as often (measured: 2.5% and 40.8%)."""
+    rng = np.random.default_rng(23)
+    k, rho, n, alpha = 30, 0.3, 4000, 0.05
+    R = np.full((k, k), rho) + (1 - rho) * np.eye(k)
+    L = np.linalg.cholesky(R)
+    s = rng.uniform(0.005, 0.03, k)
+    zero = np.zeros(k)
+    with_corr = without = 0
+    for _ in range(n):
+        e0, e1 = (L @ rng.standard_normal((k, 2))).T * s
+        r0, r1 = 1.1 / (1 + e0) - 1, 1.1 / (1 + e1) - 1  # a model 10% high, seen through two references
+        lim = drift_of(r0, s, zero, r1, s, zero, np.arange(k), alpha, corr=R)
+        with_corr += abs(lim.shift) > lim.shift_limit
+        without += abs(drift_of(r0, s, zero, r1, s, zero, np.arange(k), alpha).shift) > lim.shift_limit
+    lo, hi = stats.binom.ppf(1e-6, n, alpha / 2), stats.binom.isf(1e-6, n, alpha / 2)
+    assert lo <= with_corr <= hi, (with_corr, lo, hi)
+    assert without > 4 * hi, without
+
+
+def test_a_next_event_reference_knows_its_bins_correlation():
+    """The correlation from a stored reference's batch sums is a correlation matrix (unit
+    diagonal, symmetric, entries in [-1, 1]) and, for next-event bins, positive between
+    neighbours on average (64 batches: each entry is known to about 0.13; the mean over a
+    profile's neighbours to about 0.02)."""
+    from profiles.tolerances import bin_correlation
+
+    name = next(n for n in STORED if _ref(n).plane_tally == "plane_nee" and _ref(n).result.batch_sums("plane_nee"))
+    ref = _ref(name)
+    x, v, _ = ref.profile()
+    b = np.flatnonzero(v > 0)
+    R = bin_correlation(ref, "all", b)
+    assert R.shape == (b.size, b.size) and np.allclose(np.diag(R), 1) and np.allclose(R, R.T)
+    assert np.all(np.abs(R) <= 1 + 1e-9)
+    assert np.mean(np.diag(R, 1)) > 0.1, (name, np.mean(np.diag(R, 1)))
+    assert bin_correlation(ref, "single", b) is None
+
+
 def test_a_nonfinite_curve_fails_naming_the_bin():
     name = STORED[0]
     ref = _ref(name)
