@@ -3,11 +3,12 @@ importance length ν/σt (``montecarlo.variance.windows``, "Checkpoints along a 
 
 Each scene runs the technique ``montecarlo.estimators.choose`` picks for it, with the step of
 one importance length (the adjoint windows' ``far_step`` off) and with the step min(ν/σt,
-``--cap`` mfp) (the technique's ``checkpoint`` set to cap / ν where ν > cap), on the same photons (``--seconds`` times the stored reference's photons per
-second), 256 batches, seeds 11 and 12, the two alternated. It prints the geometric mean over the
-seeds of capped / default for the seconds and for the figure of merit 1 / (relative error² x
-seconds) of the bin at the target's quantile, of the median counted bin and of the total. A
-scene whose ν is below the cap runs the same step twice: its ratio is the clock's noise.
+``--cap`` mfp) (the technique's ``checkpoint`` set to cap / ν where ν > cap), on the same
+photons (``--seconds`` times the stored reference's photons per second), 256 batches, seeds 11
+and 12, the two alternated. It prints the geometric mean over the seeds of capped / default for
+the seconds and for the figure of merit 1 / (relative error² x seconds) of the bin at the
+target's quantile, of the median counted bin and of the total. A scene whose ν is below the cap
+runs the same step twice: its ratio is the clock's noise.
 
     .venv/bin/python benchmarks/bench_checkpoint_cap.py --cap 3 --scenes paper-sa0p01-t45-eta1 jensen-marble-g-t0
 """

@@ -76,6 +76,8 @@ def test_a_tally_reaching_beyond_one_importance_length_takes_the_far_step():
     assert AdjointWindows(far_step=0.5).resolve(m, NEE)["checkpoint_step"] == 0.5
     assert AdjointWindows(far_step=9.0).resolve(m, NEE)["checkpoint_step"] == pytest.approx(nu)  # never longer
     assert PilotWindows().resolve(m, NEE)["checkpoint_step"] == pytest.approx(nu)
+    assert FAR_STEP > 1.0444
+    assert AdjointWindows().resolve(Medium(1.0, 1.0), NEE)["checkpoint_step"] == pytest.approx(1.0444, abs=1e-4)
     assert "checkpoint_step" not in AdjointWindows(checkpoint=None).resolve(m, NEE)
     for bad in (0.0, -1.0, math.nan, math.inf, True, "1"):
         with pytest.raises(ValueError, match="adjoint far_step"):
