@@ -76,8 +76,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["Target", "batch_means", "batch_covariance", "heavy_tail", "vov", "vov_critical", "grubbs_critical",
-           "student_t_isf",
+__all__ = ["Target", "batch_means", "batch_covariance", "correlation_of", "heavy_tail", "vov", "vov_critical",
+           "grubbs_critical", "student_t_isf",
            "HEAVY_TAIL_ALPHA", "bin_distances",
            "target_status", "TargetStatus", "next_round", "relative_error", "flags_allowed",
            "target_tallies", "NoBinsCounted", "floor_bound", "floor_out_of_reach"]
@@ -200,6 +200,16 @@ def batch_covariance(sums: np.ndarray, n_b: np.ndarray) -> tuple[np.ndarray, np.
         return m, np.full((m.size, m.size), np.nan)
     r = s - n * m
     return m, r.T @ r / (total * total) * (nb / (nb - 1))
+
+
+def correlation_of(cov: np.ndarray) -> np.ndarray:
+    """The correlation matrix of a covariance matrix (:func:`batch_covariance`'s); a bin of zero
+    variance (no score, or one batch) is taken as uncorrelated with the others (its row and
+    column those of the identity)."""
+    sd = np.sqrt(np.diag(cov))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        corr = cov / np.outer(sd, sd)
+    return np.where(np.isfinite(corr), corr, np.eye(sd.size))
 
 
 def grubbs_critical(n_batches: int, alpha: float = 1e-4) -> float:

@@ -30,7 +30,7 @@ import numpy as np
 from scipy import stats
 
 from bssrdf_ref.models import DomainWarning, Model, builtin_model_names, get_model
-from montecarlo.precision import batch_covariance
+from montecarlo.precision import batch_covariance, correlation_of
 
 from .catalogue import scenes
 from .compare import Comparison, compare, model_bin_averages, reference_order
@@ -212,12 +212,7 @@ def bin_correlation(ref: Reference, order: str, bins: np.ndarray) -> np.ndarray 
     if got is None:
         return None
     sums, n_b = got
-    _, cov = batch_covariance(np.asarray(sums)[:, np.asarray(bins)], n_b)
-    sd = np.sqrt(np.diag(cov))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        corr = cov / np.outer(sd, sd)
-    ok = np.isfinite(corr)
-    return np.where(ok, corr, np.eye(len(bins)))
+    return correlation_of(batch_covariance(np.asarray(sums)[:, np.asarray(bins)], n_b)[1])
 
 
 def drift_of(r0, s0, a0, r1, s1, a1, x, alpha: float = ALPHA_PAIR, corr=None) -> Drift:

@@ -7,7 +7,7 @@ from scipy import stats
 
 from bssrdf_ref import Medium
 from montecarlo import PlaneNEE, PlaneStrip, Radial, TallySpec, simulate
-from montecarlo.precision import batch_covariance, batch_means
+from montecarlo.precision import batch_covariance, batch_means, correlation_of
 
 SPEC = TallySpec(plane_strip=PlaneStrip((-3.25, 3.25, 13), 0.5), plane_nee=PlaneNEE((-3.25, 3.25, 13), 0.5),
                  orders=2)
@@ -38,6 +38,20 @@ def test_batch_covariance_diagonal_is_batch_means():
     np.testing.assert_allclose(cov, cov.T)
     with pytest.raises(ValueError, match="sums"):
         batch_covariance(np.zeros((64, 2, 2)), n)
+
+
+def test_correlation_of_a_batch_covariance():
+    """Two bins fed by the same scores (exactly correlated), one independent and one that never
+    scores: unit diagonal, 1 between the twins, near 0 for the independent bin (4,000 batches:
+    |r| < 4.5/sqrt(4000), false-failure rate 7e-6), and the silent bin uncorrelated."""
+    rng = np.random.default_rng(5)
+    n = np.full(4000, 100.0)
+    a = rng.normal(1.0, 1.0, 4000) * n
+    s = np.column_stack([a, 2 * a, rng.normal(1.0, 1.0, 4000) * n, np.zeros(4000)])
+    r = correlation_of(batch_covariance(s, n)[1])
+    np.testing.assert_allclose(np.diag(r), 1.0)
+    assert r[0, 1] == pytest.approx(1.0) and abs(r[0, 2]) < 4.5 / np.sqrt(4000)
+    np.testing.assert_array_equal(r[3], [0, 0, 0, 1])
 
 
 def test_hotelling_has_its_nominal_rate_on_correlated_bins(hotelling):

@@ -31,7 +31,7 @@ import pytest
 from scipy import stats
 
 import profiles
-from montecarlo.precision import batch_covariance, batch_means
+from montecarlo.precision import batch_covariance, batch_means, correlation_of
 
 #: one scene per family for the default run (cheapest well-resolved ones: ~1 s each here)
 DEFAULT = ["paper-sa0p01-t45-eta1p3", "jensen-skin1-r-t0", "narasimhan-white-grapefruit-juice-r-t0",
@@ -69,7 +69,7 @@ def _agrees(name, photons, batch_sums, hotelling):
     _, b, eb = ref.profile()
     b, eb = b[use], eb[use]
     sd = np.sqrt(np.diag(cov_f))
-    corr = cov_f / np.outer(sd, sd)
+    corr = correlation_of(cov_f)
     p = hotelling(a - b, cov_f + corr * np.outer(eb, eb), BATCHES)
     kernels = f"stored kernel {ref.result.kernel_hash}"
     assert p > ALPHA, (name, p, use.size, kernels, (a - b) / np.hypot(sd, eb))
