@@ -80,6 +80,13 @@ def _cases():
                                              progress=False, threads=2, target=Target(0.3, r_max=4.0,
                                                                                       max_photons=200_000),
                                              **_split_kw(False))
+    # every technique of the registry, with every tally and the other estimator choices
+    for tech in ("adjoint", "pilot", "dwivedi"):
+        yield f"full-{tech}-implicit", lambda tech=tech: simulate(m2, 30.0, 12800, 7, tallies=full, progress=False,
+                                                                threads=2, absorption="implicit", boundary="split",
+                                                                variance=tech)
+        yield f"nee-{tech}-t60", lambda tech=tech: simulate(m1, 60.0, 12800, 8, progress=False, threads=2,
+                                                          variance=tech)
     for name, photons in (("paper-sa1-t45-eta1", 6400), ("jensen-ketchup-g-t0", 6400)):
         yield f"scene-{name}", lambda name=name, photons=photons: _scene_run(name, photons, None)
     yield "scene-target-paper-sa0p1-t45-eta1", lambda: _scene_run("paper-sa0p1-t45-eta1", None, 0.3)
