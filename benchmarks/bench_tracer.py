@@ -64,7 +64,8 @@ from bssrdf_ref import Medium  # noqa: E402
 from montecarlo import PlaneNEE, PlaneStrip, Radial, TallySpec, simulate  # noqa: E402
 from montecarlo.kernel import launch_parameters  # noqa: E402
 from montecarlo.rng import batch_states  # noqa: E402
-from montecarlo.simulate import DEFAULTS, trace_batches  # noqa: E402
+import montecarlo as mc_here  # noqa: E402
+from montecarlo.simulate import DEFAULTS  # noqa: E402
 from montecarlo.variance import Splitting, off_vector  # noqa: E402
 
 CASES = {
@@ -250,7 +251,7 @@ def tally_speed(repeat: int, scale: float) -> None:
             for th in (1, 2):
                 numba.set_num_threads(th)
                 t0 = time.perf_counter()
-                trace_batches(p, spec.geometry(), off_vector(), states, counts, spec.shapes())
+                _trace_kernel(mc_here, p, spec, off_vector(), states, counts)
                 wall[th] = min(wall[th], time.perf_counter() - t0)
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
         print(f"    {label:12s} 1 thr {wall[1]:6.2f} s  2 thr {wall[2]:6.2f} s  speed-up {wall[1] / wall[2]:4.2f}x",
@@ -295,7 +296,17 @@ def _kernel_vectors(mc, medium, theta, spec, split):
         wp = sim.window_parameters(sim.Splitting().resolve(medium, spec) if split else None)
     else:
         wp = mc.variance.Splitting().windows(medium, spec).vector() if split else mc.variance.off_vector()
-    return p, spec.geometry(), wp
+    return p, wp
+
+
+def _trace_kernel(mc, p, spec, wp, states, counts):
+    """``trace_batches`` of package ``mc`` on the half-space, in its API: (p, gv, tally vector, wp, ...)
+    since geometries and the flat tally buffer, (p, tally geometry, wp, ...) before."""
+    if hasattr(spec, "layout"):
+        layout = spec.layout()
+        gv = sys.modules[mc.__name__ + ".geometry"].geometry_vector(None, 1.0)
+        return mc.batches.trace_batches(p, gv, layout.vector, wp, states, counts, layout.shapes)
+    return mc.batches.trace_batches(p, spec.geometry(), wp, states, counts, spec.shapes())
 
 
 def against(path: str, repeat: int, scale: float) -> None:
@@ -329,12 +340,12 @@ def against(path: str, repeat: int, scale: float) -> None:
             pair = (("base", base), ("here", here))
             for name, mc in (pair if rep % 2 else pair[::-1]):  # each goes first every other time
                 spec = make(mc.tallies)
-                p, tg, wp = _kernel_vectors(mc, m, theta, spec, split)
+                p, wp = _kernel_vectors(mc, m, theta, spec, split)
                 states = mc.rng.batch_states(2, 64)
                 counts = np.full(64, n // 64, dtype=np.int64)
                 numba.set_num_threads(th)
                 t0, c0 = time.perf_counter(), time.process_time()
-                diag, _ = mc.batches.trace_batches(p, tg, wp, states, counts, spec.shapes())
+                diag, _ = _trace_kernel(mc, p, spec, wp, states, counts)
                 t, c = time.perf_counter() - t0, time.process_time() - c0
                 events[name] = float(diag[:, mc.kernel.D_SCATTERINGS].sum())
                 if rep > 0:

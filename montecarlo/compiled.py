@@ -77,7 +77,7 @@ def without_scipy_linalg():
         sys.meta_path.remove(finder)
 
 
-def warm_up(p: np.ndarray, tg: np.ndarray, wp: np.ndarray, shapes: dict, log=None) -> float:
+def warm_up(p: np.ndarray, gv: np.ndarray, tg: np.ndarray, wp: np.ndarray, shapes: dict, log=None) -> float:
     """Compile or load the kernels for these arguments by tracing no photons; returns the seconds
     it took. ``log`` (default a line on stderr) hears :data:`COMPILING` when the cache misses."""
     from .batches import run_kernel
@@ -88,7 +88,7 @@ def warm_up(p: np.ndarray, tg: np.ndarray, wp: np.ndarray, shapes: dict, log=Non
     t0 = time.perf_counter()
     states = batch_states(0, 1)
     with without_scipy_linalg():
-        run_kernel(p, tg, wp, states, np.zeros(1, dtype=np.int64), shapes, np.zeros(2, dtype=np.int64))
+        run_kernel(p, gv, tg, wp, states, np.zeros(1, dtype=np.int64), shapes, np.zeros(2, dtype=np.int64))
     return time.perf_counter() - t0
 
 
@@ -97,6 +97,7 @@ def main() -> int:
     parameters do not matter (one compile serves every medium, tally and option)."""
     from bssrdf_ref import Medium
 
+    from .geometry import geometry_vector
     from .kernel import launch_parameters
     from .tallies import PlaneStrip, TallySpec
     from .variance import off_vector
@@ -104,7 +105,8 @@ def main() -> int:
     p = launch_parameters(Medium(1.0, 0.01), 0.0, absorption="analog", boundary="stochastic", w_min=1e-4,
                           roulette_survival=0.1, max_events=1000)
     spec = TallySpec(plane_strip=PlaneStrip((-1.0, 1.0, 2), 0.5))
-    seconds = warm_up(p, spec.geometry(), off_vector(), spec.shapes())
+    layout = spec.layout()
+    seconds = warm_up(p, geometry_vector(None, 1.0), layout.vector, off_vector(), layout.shapes)
     print(f"tracer kernels ready in {seconds:.1f} s")
     return 0
 

@@ -183,14 +183,14 @@ def scheduler(address: str | None):
             cluster.close()
 
 
-def _trace_one(p, tg, wp, state, n, shapes):
+def _trace_one(p, gv, tg, wp, state, n, shapes):
     """One batch on a worker: (diag row, raw sums rows), single-threaded."""
     import numba
 
     from .batches import trace_batches
 
     numba.set_num_threads(1)
-    return trace_batches(p, tg, wp, state, n, shapes)
+    return trace_batches(p, gv, tg, wp, state, n, shapes)
 
 
 class DaskRound:
@@ -238,14 +238,14 @@ class DaskRound:
             state["alone_since"] = now
         return now - state["alone_since"] >= self.lost_wait
 
-    def run(self, p, tg, wp, states, n_photons, shapes, should_stop, on_progress):
+    def run(self, p, gv, tg, wp, states, n_photons, shapes, should_stop, on_progress):
         from distributed import wait
 
         nb = len(states)
         futures = {}
         for b in range(nb):
             if n_photons[b] > 0:
-                f = self.client.submit(_trace_one, p, tg, wp, states[b:b + 1], n_photons[b:b + 1], shapes,
+                f = self.client.submit(_trace_one, p, gv, tg, wp, states[b:b + 1], n_photons[b:b + 1], shapes,
                                        pure=False)
                 futures[f] = b
         from .kernel import D_SIZE

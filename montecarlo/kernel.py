@@ -45,10 +45,12 @@ import numpy as np
 from numba import njit, prange
 
 
+from .geometry import BOTTOM, G_ETA_BELOW, G_KIND, G_THICKNESS, SLAB, TOP, distance_to_face, face_hit, \
+    face_normal_cos, face_z, surface_coordinates
 from .rng import uniform, uniform_open
 from .phase import spin
-from .tallies import NEE_MIXTURE, TG_NCLS, TG_NEE_METHOD, TG_NEE_NX, fresnel_unpolarized, nee_geometry, nee_per_bin, \
-    nee_point, score_exit
+from .tallies import NEE_METHOD, NEE_MIXTURE, TE_OFFSET, TE_P, TG_BUFFER, TG_NCLS, TG_NEE_BOTTOM, TG_NEE_TOP, \
+    fresnel_unpolarized, nee_geometry, nee_per_bin, nee_point, score_exit
 from .variance.hooks import collision_window, guided_direction, guided_flight, guided_survival
 from .variance.pilot import VISITS, close_visits, exit_importance, importance_on
 from .variance.windows import V_CELLS, V_CHECKPOINT, V_GUIDE, V_HEADER, V_KIND, V_MAX_SPLIT, V_MAX_TRACKS, V_STACK, V_SURVIVAL, \
@@ -60,12 +62,14 @@ __all__ = ["trace_batch", "trace_chunk", "launch_parameters", "kernel_modules", 
 P_SIGMA_T, P_ALBEDO, P_G, P_ETA, P_UX0, P_UZ0, P_W0, P_WMIN, P_RR_M, P_MAX_EVENTS, P_IMPLICIT, P_SPLIT = range(12)
 P_SIZE = 12
 
-# per-batch diagnostics
+# per-batch diagnostics (escaped: every weight that left, through any face; the slab's transmitted
+# weight and the unscattered beam also apart)
 D_ESCAPED, D_ABSORBED, D_CUT_OFF, D_SPECULAR, D_ROULETTE, D_SCATTERINGS, D_BOUNDARY, D_PHOTONS, D_N_CUT, \
-    D_MAX_EVENTS, D_TRACKS = range(11)
+    D_MAX_EVENTS, D_TRACKS, D_TRANSMITTED, D_UNSCATTERED_T, D_UNSCATTERED_R = range(14)
 D_NAMES = ("escaped", "absorbed", "cut_off", "specular", "roulette", "scatterings", "boundary_hits", "photons",
-           "photons_cut", "max_scatterings", "tracks")
-D_SIZE = 11
+           "photons_cut", "max_scatterings", "tracks", "transmitted", "unscattered_transmitted",
+           "unscattered_reflected")
+D_SIZE = 14
 
 def launch_parameters(medium, theta_i: float, *, absorption: str, boundary: str, w_min: float,
                       roulette_survival: float, max_events: int) -> np.ndarray:
@@ -93,23 +97,136 @@ def launch_parameters(medium, theta_i: float, *, absorption: str, boundary: str,
     return p
 
 
-# ---- the physical steps -----------------------------------------------------------------------
+# ---- the physical steps, on one photon's state --------------------------------------------------
+@njit(cache=True, inline="always")
+def launch(p):
+    """The photon entering at the origin along the refracted beam, with weight T12 (the specular
+    reflection is booked apart): (x, y, z, ux, uy, uz, w)."""
+    return 0.0, 0.0, 0.0, p[P_UX0], 0.0, p[P_UZ0], p[P_W0]
+
+
 @njit(cache=True, inline="always")
 def hop_length(sigma_t, rng):
     """Free path: exponential with mean 1/sigma_t."""
     return -math.log(uniform_open(rng)) / sigma_t
 
 
+@njit(cache=True, inline="always")
+def hop(guided, resume, rest, x, y, z, ux, uy, uz, sigma_t, wp, rng):
+    """(free path, weight factor) of the next flight: drawn by the guide (hook ``flight``), the rest
+    of a flight a checkpoint stopped (``resume``), or the classical exponential."""
+    if guided:
+        return guided_flight(x, y, z, ux, uy, uz, sigma_t, wp, rng)
+    if resume:
+        return rest, 1.0
+    return hop_length(sigma_t, rng), 1.0
+
+
+@njit(cache=True, inline="always")
+def stops_at_checkpoint(gv, s, step, z, uz):
+    """True when a flight of length ``s`` is stopped at the window checkpoint ``step``: it is longer,
+    and no face comes first."""
+    return s > step and face_hit(gv, z, uz, step) < 0
+
+
+@njit(cache=True, inline="always")
+def move_to_face(gv, face, x, y, z, ux, uy, uz):
+    """The point where the flight from (x, y, z) along (ux, uy, uz) meets ``face``, on it exactly."""
+    t = distance_to_face(gv, face, z, uz)
+    return x + t * ux, y + t * uy, face_z(gv, face)
+
+
+@njit(cache=True, inline="always")
+def cross_or_reflect(split, w, r, rng):
+    """(weight that leaves, weight reflected) at a face of Fresnel reflectance ``r``: all or nothing
+    with probability 1 - r (``stochastic``), or the weight split (``split``)."""
+    if split:
+        return w * (1.0 - r), w * r
+    if r > 0.0 and uniform(rng) < r:
+        return 0.0, w
+    return w, 0.0
+
+
+@njit(cache=True, inline="always")
+def drop(implicit, albedo, w, rng):
+    """(weight absorbed, weight that scatters on, alive) at a collision: implicit capture, or analog
+    absorption with probability 1 - albedo."""
+    if implicit:
+        return w * (1.0 - albedo), w * albedo, True
+    if uniform(rng) >= albedo:
+        return w, w, False
+    return 0.0, w, True
+
+
+@njit(cache=True, inline="always")
+def roulette_step(w, inv_m, m, rng):
+    """(booked as absorbed, weight, alive) of Russian roulette: survival with probability 1/m at
+    weight m w (booked -(m - 1) w), else the weight is booked and the photon ends."""
+    if uniform(rng) < inv_m:
+        return -((m - 1.0) * w), w * m, True
+    return w, w, False
+
+
+@njit(cache=True, inline="always")
+def score_next_event(x, y, depth, ux, uy, uz, w, cls, sigma_t, g, eta, tg, b, buf, rng_t):
+    """Next-event estimate of the vertex at ``depth`` below a face into that face's entry ``b`` of
+    the tally vector, its coordinates mirrored so that the face is z = 0 (``uz``: the arrival
+    direction's cosine with the face's outward normal), ``eta`` the index across the face."""
+    if tg[b + TE_P + NEE_METHOD] == NEE_MIXTURE:
+        geo = nee_geometry(tg, b)
+        k, val = nee_point(x, y, -depth, ux, uy, uz, sigma_t, g, eta, geo, rng_t)
+        if k >= 0:
+            buf[int(tg[b + TE_OFFSET]) + cls * geo[2] + k] += w * val
+    else:
+        nee_per_bin(x, y, -depth, ux, uy, uz, w, cls, sigma_t, g, eta, tg, b, buf, rng_t)
+
+
+@njit(cache=True, inline="always")
+def push_copy(stack, sp, x, y, z, ux, uy, uz, w, n, direct):
+    """Put a copy on the stack of waiting tracks; returns the new depth."""
+    stack[sp, 0] = x
+    stack[sp, 1] = y
+    stack[sp, 2] = z
+    stack[sp, 3] = ux
+    stack[sp, 4] = uy
+    stack[sp, 5] = uz
+    stack[sp, 6] = w
+    stack[sp, 7] = n
+    stack[sp, 8] = 1.0 if direct else 0.0
+    return sp + 1
+
+
+@njit(cache=True, inline="always")
+def pop_copy(stack, sp):
+    """The copy at depth ``sp`` of the stack: (x, y, z, ux, uy, uz, w, n, direct)."""
+    return (stack[sp, 0], stack[sp, 1], stack[sp, 2], stack[sp, 3], stack[sp, 4], stack[sp, 5], stack[sp, 6],
+            np.int64(stack[sp, 7]), stack[sp, 8] != 0.0)
+
+
+@njit(cache=True, inline="always")
+def window_bounds(wp, w0):
+    """Per cell of the window vector: (lower bound, upper bound, survival weight), absolute."""
+    n_cells = int(wp[V_CELLS])
+    ww = np.empty((n_cells, 3))
+    for c in range(n_cells):
+        ww[c, 0] = w0 * wp[V_HEADER + c]
+        ww[c, 1] = w0 * wp[V_HEADER + n_cells + c]
+        ww[c, 2] = ww[c, 0] * wp[V_SURVIVAL]
+    return ww
+
+
+# ---- the walk ----------------------------------------------------------------------------------
 @njit(cache=True, nogil=True, error_model="numpy")
-def trace_batch(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee, dirh, imp, ctl, slot):
+def trace_batch(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     """Trace ``n_photons`` photons with transport stream ``rng`` and tally stream ``rng_t``.
 
-    Adds raw weight sums into the per-batch tally arrays and ``diag`` (see ``D_NAMES``), and the
-    importance tally of a pilot round into ``imp`` (:mod:`montecarlo.variance.pilot`), and
-    advances both streams in place; ``ctl`` and ``slot`` are the run control of :func:`_trace`.
+    Adds raw weight sums into the batch's flat tally buffer ``buf`` (the tallies' entries of
+    ``tg``, then the importance tally of a pilot round, :mod:`montecarlo.variance.pilot`) and
+    ``diag`` (see ``D_NAMES``), and advances both streams in place; ``ctl`` and ``slot`` are the
+    run control of :func:`_trace`.
 
     The walk runs on private copies, written back once at the end: both streams in one buffer
-    with a cache line (64 bytes) of padding on either side, the tallies in arrays of this call,
+    with a cache line (64 bytes) of padding on either side, the tallies in a buffer of this call,
     and the parameter vectors copied too. The batches of a chunk run side by side and their rows
     of the callers' arrays are neighbours in memory; worse, every call of a scoring function
     increments and decrements (atomically) the reference count of the array it is given, and a
@@ -117,33 +234,19 @@ def trace_batch(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec
     write the same cache line while they trace (benchmarks/bench_tracer.py --tally).
     """
     p = p.copy()
+    gv = gv.copy()
     tg = tg.copy()
     wp = wp.copy()
     streams = np.empty(24, dtype=np.uint64)
     for i in range(4):
         streams[8 + i] = rng[i]
         streams[12 + i] = rng_t[i]
-    tot_b = np.zeros_like(tot)
-    mp_b = np.zeros_like(mp)
-    rad_b = np.zeros_like(rad)
-    strip_b = np.zeros_like(strip)
-    sec_b = np.zeros_like(sec)
-    nee_b = np.zeros_like(nee)
-    dirh_b = np.zeros_like(dirh)
-    imp_b = np.zeros_like(imp)
-    _trace(p, tg, wp, streams[8:12], streams[12:16], n_photons, diag, tot_b, mp_b, rad_b, strip_b, sec_b, nee_b,
-           dirh_b, imp_b, ctl, slot)
+    buf_b = np.zeros_like(buf)
+    _trace(p, gv, tg, wp, streams[8:12], streams[12:16], n_photons, diag, buf_b, ctl, slot)
     for i in range(4):
         rng[i] = streams[8 + i]
         rng_t[i] = streams[12 + i]
-    _add_into(tot, tot_b)
-    _add_into(mp, mp_b)
-    _add_into(rad, rad_b)
-    _add_into(strip, strip_b)
-    _add_into(sec, sec_b)
-    _add_into(nee, nee_b)
-    _add_into(dirh, dirh_b)
-    _add_into(imp, imp_b)
+    _add_into(buf, buf_b)
 
 
 @njit(cache=True)
@@ -157,13 +260,23 @@ def _add_into(dst, src):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee, dirh, imp, ctl, slot):
-    """The walk of :func:`trace_batch`, on the arrays it is given.
+def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
+    """The walk of :func:`trace_batch`, on the arrays it is given: per photon launch, then hop,
+    boundary (cross or reflect), drop, score, window, spin and roulette until it ends, then each
+    copy it left waiting.
 
     Run control (int64 ``ctl``, shared with the caller while the kernel runs): the batch stops
     before its next photon once ``ctl[0]`` is non-zero (Ctrl-C, a time limit), and it writes the
     photons it has finished to ``ctl[1 + slot]`` every 64 photons (progress). ``diag`` counts the
     photons actually traced, so a stopped batch is a smaller batch, not a biased one.
+
+    Geometry (``gv``, :mod:`montecarlo.geometry`): the faces a flight reaches, where it meets them
+    and with which cosine and index. A photon that has not scattered yet and leaves is the
+    unscattered beam (``unscattered_transmitted`` through the bottom face of a slab,
+    ``unscattered_reflected`` through the top after a reflection at the bottom), never a bin of a
+    tally. A next-event tally estimates the exits of each vertex's flight at its first crossing
+    of a face (on every face it is kept on); an exit after a reflection at a face since the last
+    vertex (``direct`` False; impossible in a half-space) is scored into it as it happens.
 
     Weight windows (on when the window vector ``wp`` has a mesh kind,
     :mod:`montecarlo.variance.windows`): at each collision (after absorption and next-event
@@ -175,7 +288,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     it, or give the photon's family more than the window's ``max_tracks`` tracks, is not made
     (still unbiased: the family is rouletted as before, never dropped). With the window's
     checkpoint step ℓ (slot ``V_CHECKPOINT``) a flight longer than ℓ mean free paths that does not
-    reach the surface first stops after ℓ and meets the window's upper bound there without a
+    reach a face first stops after ℓ and meets the window's upper bound there without a
     collision (a heavy photon is split; none is rouletted); its copies fly on along its direction
     with free paths of their own, and the photon itself with the rest of its classical free path
     (:mod:`montecarlo.variance.windows`, "Checkpoints along a flight").
@@ -184,8 +297,8 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     :func:`montecarlo.variance.pilot.importance_on`): each collision's cell, weight, the family's
     score so far and the stack depth are kept on a visit list; an escape adds its weighted score
     (:func:`~montecarlo.variance.pilot.exit_importance`) to the family's score, and a visit is
-    closed into ``imp`` (:func:`~montecarlo.variance.pilot.close_visits`) once no more of its
-    descendants are waiting. It draws no random numbers, so it changes no tally.
+    closed into the importance region of ``buf`` (:func:`~montecarlo.variance.pilot.close_visits`)
+    once no more of its descendants are waiting. It draws no random numbers, so it changes no tally.
     """
     sigma_t = p[P_SIGMA_T]
     albedo = p[P_ALBEDO]
@@ -199,10 +312,12 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     max_events = np.int64(p[P_MAX_EVENTS])
     implicit = p[P_IMPLICIT] != 0.0
     split = p[P_SPLIT] != 0.0
+    eta_below = gv[G_ETA_BELOW] if gv[G_KIND] == SLAB else eta
+    eta_out_below = 1.0 / eta_below
     k_cls = int(tg[TG_NCLS]) - 1
-    nee_on = int(tg[TG_NEE_NX]) > 0
-    nee_mixture = tg[TG_NEE_METHOD] == NEE_MIXTURE
-    nee_geo = nee_geometry(tg)
+    thickness = gv[G_THICKNESS]
+    # faces whose next-event entry may be on: the top, and the bottom of a slab
+    n_nee = 2 if tg[TG_NEE_BOTTOM] >= 0.0 else (1 if tg[TG_NEE_TOP] >= 0.0 else 0)
     windows = wp[V_KIND] != 0.0
     guided = wp[V_GUIDE] != 0.0
     n_cells = int(wp[V_CELLS])
@@ -210,19 +325,19 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     stack_size = max(int(wp[V_STACK]), 1)
     max_tracks = int(wp[V_MAX_TRACKS])  # per photon and its copies; 0: only the stack bounds them
     step = wp[V_CHECKPOINT] / sigma_t if wp[V_CHECKPOINT] > 0.0 else math.inf  # window checkpoints along flights
-    stack = np.empty((stack_size, 8))
-    ww = np.empty((n_cells, 3))  # per cell: lower bound, upper bound, survival weight (absolute)
-    for c in range(n_cells):
-        ww[c, 0] = w0 * wp[V_HEADER + c]
-        ww[c, 1] = w0 * wp[V_HEADER + n_cells + c]
-        ww[c, 2] = ww[c, 0] * wp[V_SURVIVAL]
+    stack = np.empty((stack_size, 9))
+    ww = window_bounds(wp, w0)
     imp_on = importance_on(wp)
+    imp = buf[int(tg[TG_BUFFER]):].reshape((3, -1)) if imp_on else buf[:0].reshape((3, 0))
     visits = np.empty((VISITS if imp_on else 1, 4))  # per open visit: cell, weight, family score, stack depth
 
     escaped = 0.0
     absorbed = 0.0
     cut_off = 0.0
     roulette = 0.0
+    transmitted = 0.0
+    unscattered_t = 0.0
+    unscattered_r = 0.0
     scatterings = np.int64(0)
     boundary = np.int64(0)
     n_cut = np.int64(0)
@@ -237,13 +352,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
             ctl[1 + slot] = i_photon
         n_traced += 1
         # ---- launch: refracted beam at the origin, specular part booked apart
-        x = 0.0
-        y = 0.0
-        z = 0.0
-        ux = p[P_UX0]
-        uy = 0.0
-        uz = p[P_UZ0]
-        w = w0
+        x, y, z, ux, uy, uz, w = launch(p)
         n = np.int64(0)
         sp = 0
         family = 0
@@ -251,21 +360,15 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
         fam_score = 0.0
         checkpoint = False
         rest = 0.0
+        direct = True  # no reflection at a face since the last vertex
         while True:  # one track (the photon, then each waiting copy)
             tracks += 1
             family += 1
             while True:
                 # ---- hop (hook "flight": a guided free path and its weight factor)
-                if guided:
-                    s, f = guided_flight(x, y, z, ux, uy, uz, sigma_t, wp, rng)
-                elif checkpoint:  # the rest of the flight the last checkpoint stopped
-                    s = rest
-                    f = 1.0
-                else:
-                    s = hop_length(sigma_t, rng)
-                    f = 1.0
-                # ---- window checkpoint: a flight past the step stops there, unless the surface comes first
-                checkpoint = s > step and not (uz > 0.0 and z + step * uz >= 0.0)
+                s, f = hop(guided, checkpoint, rest, x, y, z, ux, uy, uz, sigma_t, wp, rng)
+                # ---- window checkpoint: a flight past the step stops there, unless a face comes first
+                checkpoint = stops_at_checkpoint(gv, s, step, z, uz)
                 if checkpoint:
                     if guided:
                         f = guided_survival(x, y, z, ux, uy, uz, step, sigma_t, wp)
@@ -276,35 +379,33 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                     absorbed -= (f - 1.0) * w
                     roulette -= (f - 1.0) * w
                     w *= f
-                if uz > 0.0 and z + s * uz >= 0.0:
-                    # ---- boundary: move to the surface, Fresnel from inside
-                    t = -z / uz
-                    x += t * ux
-                    y += t * uy
-                    z = 0.0
+                face = face_hit(gv, z, uz, s)
+                if face >= 0:
+                    # ---- boundary: move to the face, Fresnel from inside; cross or reflect
+                    x, y, z = move_to_face(gv, face, x, y, z, ux, uy, uz)
                     boundary += 1
-                    r = fresnel_unpolarized(uz, eta_out)
-                    cls = min(max(n, 1), k_cls + 1) - 1
-                    if split:
-                        e = w * (1.0 - r)
-                        if e > 0.0:
-                            score_exit(x, y, ux, uy, uz, e, cls, eta, tg, tot, mp, rad, strip, sec, dirh)
-                            escaped += e
-                            if imp_on:
-                                fam_score += e * exit_importance(x, y, wp)
-                        w *= r
-                        uz = -uz
-                        if w == 0.0:
-                            break
-                    else:
-                        if r > 0.0 and uniform(rng) < r:
-                            uz = -uz
+                    eta_face = eta if face == TOP else eta_below
+                    r = fresnel_unpolarized(face_normal_cos(face, ux, uy, uz), eta_out if face == TOP else eta_out_below)
+                    e, w = cross_or_reflect(split, w, r, rng)
+                    if e > 0.0:
+                        # ---- score the exit
+                        escaped += e
+                        if n == 0:  # the unscattered beam: a total of its own
+                            if face == TOP:
+                                unscattered_r += e
+                            else:
+                                unscattered_t += e
                         else:
-                            score_exit(x, y, ux, uy, uz, w, cls, eta, tg, tot, mp, rad, strip, sec, dirh)
-                            escaped += w
-                            if imp_on:
-                                fam_score += w * exit_importance(x, y, wp)
-                            break
+                            if face != TOP:
+                                transmitted += e
+                            u, v = surface_coordinates(face, x, y, z)
+                            score_exit(face, u, v, ux, uy, uz, e, min(n, k_cls + 1) - 1, eta_face, direct, tg, buf)
+                        if imp_on:
+                            fam_score += e * exit_importance(x, y, wp)
+                    if w == 0.0:
+                        break
+                    uz = -uz  # a plane face reflects the normal component
+                    direct = False
                 else:
                     x += s * ux
                     y += s * uy
@@ -316,22 +417,23 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                             n_cut += 1
                             break
                         # ---- drop
-                        if implicit:
-                            absorbed += w * (1.0 - albedo)
-                            w *= albedo
-                        elif uniform(rng) >= albedo:
-                            absorbed += w
+                        a, w, alive = drop(implicit, albedo, w, rng)
+                        absorbed += a
+                        if not alive:
                             break
                         n += 1
                         scatterings += 1
-                        if nee_on:
-                            cls = min(n, k_cls + 1) - 1
-                            if nee_mixture:
-                                k, val = nee_point(x, y, z, ux, uy, uz, sigma_t, g, eta, nee_geo, rng_t)
-                                if k >= 0:
-                                    nee[cls, k] += w * val
-                            else:
-                                nee_per_bin(x, y, z, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng_t)
+                        direct = True
+                        # ---- score the vertex: next-event estimates on the faces that keep them
+                        for face in range(n_nee):
+                            b = int(tg[TG_NEE_TOP + face])
+                            if b >= 0:
+                                if face == TOP:
+                                    score_next_event(x, y, -z, ux, uy, uz, w, min(n, k_cls + 1) - 1, sigma_t, g,
+                                                     eta, tg, b, buf, rng_t)
+                                else:
+                                    score_next_event(x, y, z + thickness, ux, uy, -uz, w, min(n, k_cls + 1) - 1,
+                                                     sigma_t, g, eta_below, tg, b, buf, rng_t)
                     # ---- weight window (hook "collision", or a checkpoint): split a heavy photon, roulette a light one
                     if windows:
                         cell = collision_window(x, y, z, ux, uy, uz, wp)
@@ -364,15 +466,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                             else:
                                 cx, cy, cz = spin(ux, uy, uz, g, rng)
                                 f = 1.0
-                            stack[sp, 0] = x
-                            stack[sp, 1] = y
-                            stack[sp, 2] = z
-                            stack[sp, 3] = cx
-                            stack[sp, 4] = cy
-                            stack[sp, 5] = cz
-                            stack[sp, 6] = w * f
-                            stack[sp, 7] = n
-                            sp += 1
+                            sp = push_copy(stack, sp, x, y, z, cx, cy, cz, w * f, n, direct)
                     # ---- spin (hook "scatter": a guided direction and its weight factor)
                     if checkpoint:
                         pass
@@ -385,13 +479,10 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
                         ux, uy, uz = spin(ux, uy, uz, g, rng)
                 # ---- roulette (the weight window does it when on)
                 if w < w_min and not windows:
-                    if uniform(rng) < inv_m:
-                        absorbed -= (m - 1.0) * w
-                        roulette -= (m - 1.0) * w
-                        w *= m
-                    else:
-                        absorbed += w
-                        roulette += w
+                    booked, w, alive = roulette_step(w, inv_m, m, rng)
+                    absorbed += booked
+                    roulette += booked
+                    if not alive:
                         break
             if n > max_seen:
                 max_seen = n
@@ -405,14 +496,7 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
             sp -= 1
             if imp_on:
                 n_vis = close_visits(visits, n_vis, sp, fam_score, imp)
-            x = stack[sp, 0]
-            y = stack[sp, 1]
-            z = stack[sp, 2]
-            ux = stack[sp, 3]
-            uy = stack[sp, 4]
-            uz = stack[sp, 5]
-            w = stack[sp, 6]
-            n = np.int64(stack[sp, 7])
+            x, y, z, ux, uy, uz, w, n, direct = pop_copy(stack, sp)
             checkpoint = False  # a copy draws its own free path
 
     diag[D_ESCAPED] += escaped
@@ -427,16 +511,23 @@ def _trace(p, tg, wp, rng, rng_t, n_photons, diag, tot, mp, rad, strip, sec, nee
     diag[D_N_CUT] += n_cut
     diag[D_MAX_EVENTS] = max(diag[D_MAX_EVENTS], max_seen)
     diag[D_TRACKS] += tracks
+    diag[D_TRANSMITTED] += transmitted
+    diag[D_UNSCATTERED_T] += unscattered_t
+    diag[D_UNSCATTERED_R] += unscattered_r
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def trace_chunk(p, tg, wp, states, n_photons, diag, tot, mp, rad, strip, sec, nee, dirh, imp, ctl):
-    """Run the batches of one chunk in parallel; batch ``b`` writes only row ``b`` of each array.
+def trace_chunk(p, gv, tg, wp, states, n_photons, diag, buf, ctl):
+    """Run the batches of one chunk in parallel; batch ``b`` writes only row ``b`` of ``diag`` and ``buf``.
 
-    ``wp`` is the window vector of :mod:`montecarlo.variance.windows`. ``states[b, :4]`` /
-    ``states[b, 4:]`` are the transport and tally streams (advanced in place);
-    ``imp`` the pilot importance tally (:mod:`montecarlo.variance.pilot`; one column when off);
-    ``ctl`` is the run control of :func:`trace_batch` (length 1 + number of batches).
+    ``p`` the launch parameters (:func:`launch_parameters`), ``gv`` the geometry
+    (:func:`montecarlo.geometry.geometry_vector`), ``tg`` the tallies
+    (:class:`montecarlo.tallies.TallyLayout`), ``wp`` the window vector of
+    :mod:`montecarlo.variance.windows`. ``states[b, :4]`` / ``states[b, 4:]`` are the transport and
+    tally streams (advanced in place); ``buf[b]`` the batch's flat tally buffer (the tallies, then
+    the pilot importance tally when the window vector asks for it); ``ctl`` is the run control of
+    :func:`trace_batch` (length 1 + number of batches). Every run, whatever its tallies, geometry
+    and techniques, goes through this one signature.
 
     The batch index reaches :func:`trace_batch` as ``uint64``, the type the parallel loop gives
     ``b``, so that the batch and the walk are compiled once: typed with ``int64`` first, they were
@@ -446,8 +537,7 @@ def trace_chunk(p, tg, wp, states, n_photons, diag, tot, mp, rad, strip, sec, ne
     ZeroDivisionError check at each division (a division by zero gives inf or nan), as before.
     """
     for b in prange(states.shape[0]):
-        trace_batch(p, tg, wp, states[b, 0:4], states[b, 4:8], n_photons[b], diag[b], tot[b], mp[b], rad[b],
-                    strip[b], sec[b], nee[b], dirh[b], imp[b], ctl, np.uint64(b))
+        trace_batch(p, gv, tg, wp, states[b, 0:4], states[b, 4:8], n_photons[b], diag[b], buf[b], ctl, np.uint64(b))
 
 
 # ---- the sources compiled into the kernel --------------------------------------------------------

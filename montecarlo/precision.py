@@ -76,11 +76,13 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .tallies import split_name
+
 __all__ = ["Target", "batch_means", "batch_covariance", "correlation_of", "heavy_tail", "vov", "vov_critical",
            "grubbs_critical", "student_t_isf",
            "HEAVY_TAIL_ALPHA", "bin_distances",
            "target_status", "TargetStatus", "next_round", "relative_error", "flags_allowed",
-           "target_tallies", "NoBinsCounted", "floor_bound", "floor_out_of_reach"]
+           "target_tallies", "is_spatial", "NoBinsCounted", "floor_bound", "floor_out_of_reach"]
 
 #: nominal false-flag rate per bin of the heavy-tail test (:func:`heavy_tail`): the rate for batch
 #: sums drawn from an exponential law (skewness 2); batch sums less skewed are flagged less
@@ -111,11 +113,16 @@ SPATIAL = ("plane_nee", "plane_strip", "plane_sector", "radial", "map2d")
 PLANE = ("plane_nee", "plane_strip", "plane_sector")
 
 
+def is_spatial(name: str) -> bool:
+    """True for a spatial tally on any face (``plane_nee``, ``transmit/plane_nee``, ...)."""
+    return split_name(name)[0] in SPATIAL
+
+
 def target_tallies(active) -> list[str]:
-    """The tallies a target counts: the plane-of-incidence ones when the run has any, else its
-    radial and 2D-map tallies."""
-    plane = [t for t in active if t in PLANE]
-    return plane or [t for t in active if t in SPATIAL]
+    """The tallies a target counts, on every face the run has: the plane-of-incidence ones when
+    the run has any, else its radial and 2D-map tallies."""
+    plane = [t for t in active if split_name(t)[0] in PLANE]
+    return plane or [t for t in active if is_spatial(t)]
 
 
 def _used_batches(sums, n_b):
@@ -396,7 +403,9 @@ class Target:
 
 
 def bin_distances(tallies, name: str) -> np.ndarray:
-    """Distance of each bin centre of spatial tally ``name`` from the entry point (bins' shape)."""
+    """Distance of each bin centre of spatial tally ``name`` from the entry point, or from the
+    point under it on a slab's bottom face (bins' shape)."""
+    name = split_name(name)[0]
     t = getattr(tallies, name)
     if name == "map2d":
         return np.hypot(t.x.centres[:, None], t.y.centres[None, :])

@@ -9,7 +9,11 @@ stored reference is never silently regenerated or half-read.
 Array names: ``<tally>/<view>`` (values, DESIGN §1 units) and ``<tally>/<view>/stderr``, for spatial
 tallies the heavy-tail diagnostic ``<tally>/<view>/max_share`` and ``<tally>/<view>/heavy_tail``
 (:mod:`montecarlo.precision`), the bin edges as ``<tally>/x_edges`` (``y_edges``, ``r_edges``, ``mu_edges``, ``phi_edges``), and the
-energy balance as ``energy/<name>`` (fractions of the incident power) with ``/stderr``.
+energy balance as ``energy/<name>`` (fractions of the incident power) with ``/stderr``. On a slab
+every tally of the bottom face is named ``transmit/<tally>`` (:func:`montecarlo.tallies.tally_name`)
+and the energy balance adds ``transmitted``, ``unscattered_transmitted`` and
+``unscattered_reflected`` (:func:`energy_names`); the manifest records the geometry (a half-space
+run's manifest has none, as before geometries).
 Per-batch sums: ``<tally>/all/batch_sums`` (batches, bins...) of the total and of the tallies a
 target counts (the tally's scores summed over each batch's photons of all rounds, before the
 division by the bin area) and ``batch_photons`` (photons per batch), so that errors and flags
@@ -29,24 +33,39 @@ from pathlib import Path
 
 import numpy as np
 
+from bssrdf_ref.geometry import HalfSpace, as_geometry, check_side, geometry_from_dict
 from bssrdf_ref.medium import Medium
 from bssrdf_ref.storage import array_manifest, atomic_write, mismatched_arrays
 
-from .tallies import TallySpec
+from .tallies import TallySpec, tally_name
 
-__all__ = ["Result", "FORMAT", "run_paths", "BATCH_PHOTONS"]
+__all__ = ["Result", "FORMAT", "run_paths", "BATCH_PHOTONS", "energy_names"]
 
 FORMAT = "bssrdf-ref-mc/1"
 _MANIFEST_KEY = "__manifest__"
 ENERGY_NAMES = ("escaped", "absorbed", "cut_off", "specular", "roulette")
+#: the slab's parts of ``escaped`` kept apart: the diffuse transmittance (scattered at least once,
+#: out through the bottom face) and the unscattered beam out through either face
+SLAB_ENERGY_NAMES = ("transmitted", "unscattered_transmitted", "unscattered_reflected")
+
+
+def energy_names(geometry=None) -> tuple[str, ...]:
+    """The energy balance of a run in ``geometry`` (None: the half-space): ``escaped`` is every weight
+    that left, so escaped + absorbed + cut_off + specular = 1 in any geometry."""
+    return ENERGY_NAMES + (SLAB_ENERGY_NAMES if as_geometry(geometry).kind == "slab" else ())
 #: array name of the photons per batch (beside the ``<tally>/all/batch_sums``)
 BATCH_PHOTONS = "batch_photons"
 
 
-def inputs_hash(medium: Medium, theta_i: float, photons: int, seed: int, tallies: TallySpec, options: dict) -> str:
-    """SHA-256 of the canonical JSON of everything that determines a run's numbers."""
+def inputs_hash(medium: Medium, theta_i: float, photons: int, seed: int, tallies: TallySpec, options: dict,
+                geometry=None) -> str:
+    """SHA-256 of the canonical JSON of everything that determines a run's numbers (a half-space
+    adds nothing, so the hashes of runs stored before geometries stand)."""
     doc = {"medium": medium.as_dict(), "theta_i": float(theta_i), "photons": int(photons), "seed": int(seed),
            "tallies": tallies.to_dict(), "options": options}
+    g = as_geometry(geometry)
+    if g.kind != "halfspace":
+        doc["geometry"] = g.to_dict()
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -83,6 +102,8 @@ class Result:
         max_scatterings, photons_per_s, events_per_s.
     version, kernel_hash : str
         ``bssrdf_ref.__version__`` and a hash of the kernel sources.
+    geometry : bssrdf_ref.geometry.HalfSpace or Slab
+        The body the medium filled (sides: :attr:`sides`).
     """
 
     medium: Medium
@@ -97,23 +118,31 @@ class Result:
     stats: dict
     version: str
     kernel_hash: str
+    geometry: object = field(default_factory=HalfSpace)
+
+    @property
+    def sides(self) -> tuple[str, ...]:
+        """The faces the run tallied: ``("reflect",)``, or ``("reflect", "transmit")`` on a slab."""
+        return self.geometry.sides
 
     # ---- reading the tallies ------------------------------------------------------------------
-    def value(self, tally: str, order: str = "all") -> tuple[np.ndarray, np.ndarray]:
-        """(values, standard errors) of ``tally`` (e.g. ``"plane_nee"``) for the order view ``order``."""
-        key = f"{tally}/{order}"
+    def value(self, tally: str, order: str = "all", side: str = "reflect") -> tuple[np.ndarray, np.ndarray]:
+        """(values, standard errors) of ``tally`` (e.g. ``"plane_nee"``) for the order view ``order``
+        on ``side`` (``"transmit"``: the bottom face of a slab; or name it ``"transmit/plane_nee"``)."""
+        check_side(self.geometry, side)
+        key = f"{tally_name(tally, side)}/{order}"
         if key not in self.arrays:
-            have = sorted({k.split("/")[0] for k in self.arrays})
-            if f"{tally}/all" not in self.arrays:
+            have = sorted({k.rsplit("/", 1)[0] for k in self.arrays if k.endswith("/all")})
+            if f"{tally_name(tally, side)}/all" not in self.arrays:
                 raise ValueError(f"tally must be one of {', '.join(have)}; got {tally!r}")
             raise ValueError(f"order must be one of {', '.join(self.tallies.views())}; got {order!r}")
         return self.arrays[key], self.arrays[key + "/stderr"]
 
-    def heavy_tail(self, tally: str, order: str = "all") -> np.ndarray:
+    def heavy_tail(self, tally: str, order: str = "all", side: str = "reflect") -> np.ndarray:
         """Per-bin heavy-tail flags of ``tally`` (:func:`montecarlo.precision.heavy_tail`): True where
         the batch-means error is not to be trusted. All False for runs stored before the diagnostic."""
-        v, _ = self.value(tally, order)
-        flag = self.arrays.get(f"{tally}/{order}/heavy_tail")
+        v, _ = self.value(tally, order, side)
+        flag = self.arrays.get(f"{tally_name(tally, side)}/{order}/heavy_tail")
         return np.zeros(np.shape(v), dtype=bool) if flag is None else flag.astype(bool)
 
     def max_share(self, tally: str, order: str = "all") -> np.ndarray | None:
@@ -144,7 +173,7 @@ class Result:
         """The ``all`` view of ``tally`` computed again from its per-batch sums (value, stderr and,
         for a spatial tally, max_share and heavy_tail by :func:`montecarlo.precision.heavy_tail`
         as it is now); None when the run did not keep the sums."""
-        from .precision import SPATIAL, batch_means, heavy_tail
+        from .precision import batch_means, heavy_tail, is_spatial
 
         got = self.batch_sums(tally)
         if got is None:
@@ -153,35 +182,41 @@ class Result:
         area = self.tallies.areas()[tally]
         m, se = batch_means(sums, n_b)
         out = {"value": m / area, "stderr": se / area}
-        if tally in SPATIAL:
+        if is_spatial(tally):
             share, _, flag = heavy_tail(sums, n_b)
             out["max_share"], out["heavy_tail"] = share, flag
         return out
 
-    def total(self, order: str = "all") -> tuple[float, float]:
-        """Total diffuse reflectance (∫ Rd dA, specular excluded) and its standard error."""
-        v, e = self.value("total", order)
+    def total(self, order: str = "all", side: str = "reflect") -> tuple[float, float]:
+        """Total diffuse reflectance (∫ Rd dA, specular excluded), or on ``"transmit"`` the slab's
+        diffuse transmittance (the unscattered beam excluded), and its standard error."""
+        v, e = self.value("total", order, side)
         return float(v), float(e)
 
     def energy(self) -> dict[str, tuple[float, float]]:
-        """Fractions of the incident power: escaped, absorbed, cut_off, specular, roulette (each with stderr).
+        """Fractions of the incident power (each with stderr): escaped (through every face),
+        absorbed, cut_off, specular, roulette, and on a slab also the parts of escaped kept apart:
+        transmitted (diffuse, the bottom face), unscattered_transmitted and unscattered_reflected.
 
         ``absorbed`` includes the Russian-roulette balance ``roulette`` (mean zero), so that
         escaped + absorbed + cut_off + specular = 1 to rounding.
         """
-        return {n: (float(self.arrays[f"energy/{n}"]), float(self.arrays[f"energy/{n}/stderr"])) for n in ENERGY_NAMES}
+        return {n: (float(self.arrays[f"energy/{n}"]), float(self.arrays[f"energy/{n}/stderr"]))
+                for n in energy_names(self.geometry)}
 
-    def plane_profile(self, order: str = "all", tally: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Plane-of-incidence profile: (x bin centres, Rd, Rd standard error).
+    def plane_profile(self, order: str = "all", tally: str | None = None,
+                      side: str = "reflect") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Plane-of-incidence profile on ``side``: (x bin centres, Rd or Tt, standard error).
 
         ``tally`` is ``plane_nee``, ``plane_strip``, ``plane_sector`` or ``radial`` (normal
         incidence only: Rd(x, 0) = Rd(|x|), mirrored to negative x); by default the first of
         these that the run has. Each value is the average of Rd over its bin (see the tally for
         the bin's width in y).
         """
+        check_side(self.geometry, side)
         choices = ("plane_nee", "plane_strip", "plane_sector", "radial")
         if tally is None:
-            tally = next((t for t in choices if f"{t}/all" in self.arrays), None)
+            tally = next((t for t in choices if f"{tally_name(t, side)}/all" in self.arrays), None)
             if tally == "radial" and self.theta_i != 0.0:
                 tally = None
             if tally is None:
@@ -192,22 +227,24 @@ class Result:
         if tally == "radial":
             if self.theta_i != 0.0:
                 raise ValueError(f"the radial tally gives Rd(x, 0) only at theta_i = 0; this run has theta_i = {self.theta_i}")
-            r, v, e = self.radial_profile(order)
+            r, v, e = self.radial_profile(order, side)
             return np.concatenate([-r[::-1], r]), np.concatenate([v[::-1], v]), np.concatenate([e[::-1], e])
-        v, e = self.value(tally, order)
-        edges = self.arrays[f"{tally}/x_edges"]
+        v, e = self.value(tally, order, side)
+        edges = self.arrays[f"{tally_name(tally, side)}/x_edges"]
         return 0.5 * (edges[1:] + edges[:-1]), v, e
 
-    def radial_profile(self, order: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(annulus centres r, Rd(r), standard error): the azimuthal average around the entry point."""
-        v, e = self.value("radial", order)
-        edges = self.arrays["radial/r_edges"]
+    def radial_profile(self, order: str = "all", side: str = "reflect") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(annulus centres r, Rd(r), standard error): the azimuthal average around the entry point
+        (on ``"transmit"``: around the point under it)."""
+        v, e = self.value("radial", order, side)
+        edges = self.arrays[f"{tally_name('radial', side)}/r_edges"]
         return 0.5 * (edges[1:] + edges[:-1]), v, e
 
-    def map2d(self, order: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def map2d(self, order: str = "all", side: str = "reflect") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(x centres, y centres, Rd[x, y], standard error[x, y])."""
-        v, e = self.value("map2d", order)
-        xe, ye = self.arrays["map2d/x_edges"], self.arrays["map2d/y_edges"]
+        v, e = self.value("map2d", order, side)
+        name = tally_name("map2d", side)
+        xe, ye = self.arrays[f"{name}/x_edges"], self.arrays[f"{name}/y_edges"]
         return 0.5 * (xe[1:] + xe[:-1]), 0.5 * (ye[1:] + ye[:-1]), v, e
 
     def summary(self) -> str:
@@ -264,9 +301,10 @@ class Result:
             "version": self.version,
             "kernel_hash": self.kernel_hash,
             "inputs_hash": inputs_hash(self.medium, self.theta_i, self.photons_requested, self.seed, self.tallies,
-                                       self.options),
+                                       self.options, self.geometry),
             "stats": self.stats,
             "arrays": array_manifest(self.arrays),
+            **({} if self.geometry.kind == "halfspace" else {"geometry": self.geometry.to_dict()}),
         }
 
     def save(self, path) -> Path:
@@ -319,10 +357,11 @@ class Result:
             res = cls(medium=medium, theta_i=float(man["theta_i"]), photons=int(man["photons"]),
                       photons_requested=int(man["photons_requested"]), seed=int(man["seed"]), tallies=tallies,
                       options=man["options"], partial=bool(man["partial"]), arrays=arrays, stats=man["stats"],
-                      version=man["version"], kernel_hash=man["kernel_hash"])
+                      version=man["version"], kernel_hash=man["kernel_hash"],
+                      geometry=geometry_from_dict(man.get("geometry")))
         except (KeyError, TypeError) as exc:
             raise ValueError(f"{npz}: incomplete manifest ({exc})") from None
         if inputs_hash(res.medium, res.theta_i, res.photons_requested, res.seed, res.tallies,
-                       res.options) != man.get("inputs_hash"):
+                       res.options, res.geometry) != man.get("inputs_hash"):
             raise ValueError(f"{npz}: the inputs recorded in the manifest do not match its inputs_hash")
         return res

@@ -39,19 +39,21 @@ import numba
 import numpy as np
 
 import bssrdf_ref
+from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.medium import Medium
 from bssrdf_ref.validation import check_theta_i
 
 from . import kernel, variance as _variance
+from .geometry import geometry_vector
 from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, D_N_CUT, D_PHOTONS, D_ROULETTE, \
-    D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, launch_parameters
+    D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, D_TRANSMITTED, D_UNSCATTERED_R, D_UNSCATTERED_T, launch_parameters
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
 from .compiled import warm_up
-from .precision import (SPATIAL, NoBinsCounted, Target, batch_means, floor_out_of_reach, heavy_tail, next_round,
-                        target_status, target_tallies)
-from .result import BATCH_PHOTONS, ENERGY_NAMES, Result
+from .precision import (NoBinsCounted, Target, batch_means, floor_out_of_reach, heavy_tail, is_spatial, next_round,
+                        relative_error, target_status, target_tallies)
+from .result import BATCH_PHOTONS, Result, energy_names
 from .rng import batch_states
-from .tallies import TallySpec
+from .tallies import TallySpec, split_name
 
 __all__ = ["simulate", "RunPlan", "plan_run", "FixedBudget", "TargetRule", "TargetNotMet", "CutoffWarning",
            "trace_batches", "kernel_hash", "DEFAULTS", "FIRST_ROUND_PER_BATCH"]
@@ -70,7 +72,8 @@ DEFAULTS = {
 FIRST_ROUND_PER_BATCH = 1024
 
 _ENERGY_INDEX = {"escaped": D_ESCAPED, "absorbed": D_ABSORBED, "cut_off": D_CUT_OFF, "specular": D_SPECULAR,
-                 "roulette": D_ROULETTE}
+                 "roulette": D_ROULETTE, "transmitted": D_TRANSMITTED, "unscattered_transmitted": D_UNSCATTERED_T,
+                 "unscattered_reflected": D_UNSCATTERED_R}
 
 
 class CutoffWarning(UserWarning):
@@ -98,8 +101,10 @@ class RunPlan:
     """A validated run: what :func:`simulate` traces, before anything is traced.
 
     ``photons`` is the fixed budget (or a target run's first round); ``options`` is what the run
-    records (estimators, event cap, batches, ``variance`` record, target); ``p``, ``tg``, ``wp``
-    are the kernel's launch, tally-geometry and (first round's) window vectors; ``technique`` the
+    records (estimators, event cap, batches, ``variance`` record, target); ``geometry`` the body
+    (:mod:`bssrdf_ref.geometry`); ``p``, ``gv``, ``layout``, ``wp`` the kernel's launch and
+    geometry vectors, the tallies' place in its buffer (:class:`~montecarlo.tallies.TallyLayout`,
+    on every face of the geometry) and the (first round's) window vector; ``technique`` the
     variance configuration and ``windows`` its first round's weight windows (None when off).
     """
 
@@ -112,8 +117,10 @@ class RunPlan:
     target: Target | None
     options: dict
     p: np.ndarray
-    tg: np.ndarray
+    gv: np.ndarray
+    layout: object
     wp: np.ndarray
+    geometry: object = None
     technique: object = None
     windows: object = None
 
@@ -122,9 +129,14 @@ class RunPlan:
         return self.options["batches"]
 
     @property
+    def tg(self) -> np.ndarray:
+        """The kernel's tally vector."""
+        return self.layout.vector
+
+    @property
     def names(self) -> list[str]:
-        """The tallies of the run, ``total`` first."""
-        return ["total"] + self.tallies.active()
+        """The tallies of the run, per face ``total`` first (:func:`montecarlo.tallies.tally_name`)."""
+        return list(self.layout.shapes)
 
 
 def _estimator_options(absorption, boundary, batches, max_events, w_min, roulette_survival, photons) -> dict:
@@ -151,12 +163,13 @@ def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
              absorption: str = DEFAULTS["absorption"], boundary: str = DEFAULTS["boundary"],
              max_events: int = DEFAULTS["max_events"], w_min: float = DEFAULTS["w_min"],
              roulette_survival: float = DEFAULTS["roulette_survival"], variance=None,
-             target: Target | None = None) -> RunPlan:
+             target: Target | None = None, geometry=None) -> RunPlan:
     """Validate the inputs of :func:`simulate` (same parameters) into a :class:`RunPlan`;
     ``ValueError`` naming the first bad one."""
     if not isinstance(medium, Medium):
         raise ValueError(f"medium must be a bssrdf_ref.Medium; got {type(medium).__name__}")
     theta_i = check_theta_i(theta_i)
+    geometry = as_geometry(geometry)
     if target is not None and not isinstance(target, Target):
         raise ValueError(f"target must be a montecarlo.Target or None; got {type(target).__name__}")
     if photons is None:
@@ -168,11 +181,11 @@ def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     tallies = TallySpec.default() if tallies is None else tallies
     if not isinstance(tallies, TallySpec):
         raise ValueError(f"tallies must be a TallySpec; got {type(tallies).__name__}")
-    if target is not None and not any(t in SPATIAL for t in tallies.active()):
+    if target is not None and not any(is_spatial(t) for t in tallies.active()):
         raise ValueError("a target needs a spatial tally (plane_nee, plane_strip, plane_sector, radial or map2d); "
                          f"this run tallies {', '.join(tallies.active()) or 'only the total'}")
     opts = _estimator_options(absorption, boundary, batches, max_events, w_min, roulette_survival, photons)
-    cfg, opts["variance"], ww = _variance.setup(variance, medium, tallies, theta_i)
+    cfg, opts["variance"], ww = _variance.setup(variance, medium, tallies, theta_i, geometry)
     if target is not None:
         opts["target"] = target.inputs()
     n_threads_max = numba.config.NUMBA_NUM_THREADS
@@ -181,10 +194,11 @@ def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
                           w_min=opts["w_min"], roulette_survival=opts["roulette_survival"],
                           max_events=opts["max_events"])
     return RunPlan(medium=medium, theta_i=theta_i, photons=photons, seed=seed, tallies=tallies, threads=threads,
-                   target=target, options=opts, p=p, tg=tallies.geometry(),
+                   target=target, options=opts, p=p, gv=geometry_vector(geometry, medium.eta),
+                   layout=tallies.layout(geometry.sides),
                    wp=_variance.off_vector() if cfg is None else _variance.kernel_vector(cfg, cfg.resolve(medium, tallies),
                                                                                          ww),
-                   technique=cfg, windows=ww)
+                   geometry=geometry, technique=cfg, windows=ww)
 
 
 # ---- stop rules ---------------------------------------------------------------------------------
@@ -244,8 +258,7 @@ class TargetRule:
         """The target's status; :class:`~montecarlo.precision.NoBinsCounted` when no bin can ever
         count (the floor above every bin the target would count)."""
         values = _target_values(plan, sums, n_b)
-        total = batch_means(sums["total"].sum(axis=1), n_b)  # all orders
-        self.status = target_status(self.target, plan.tallies, values, total=(float(total[0]), float(total[1])))
+        self.status = target_status(self.target, plan.tallies, values, total=_worst_total(plan, sums, n_b))
         why = floor_out_of_reach(self.target, plan.tallies, values) if self.status.counted == 0 else None
         if why:
             raise NoBinsCounted(why, self.target.floor, max(float(np.max(v[0])) for v in values.values()))
@@ -284,6 +297,18 @@ class TargetRule:
                 "error_unflagged": finite(s.unflagged), "bins_counted": s.counted, "bins_met": s.met,
                 "bins_flagged": s.flagged, "total_reached": finite(s.total_reached), "met": s.is_met(t),
                 "stopped_by": stopped_by}
+
+
+def _worst_total(plan: RunPlan, sums, n_b) -> tuple[float, float]:
+    """(value, stderr) of the total, all orders, of the face whose relative error is the largest
+    (the reflectance; on a slab also the transmittance)."""
+    out = None
+    for t in plan.names:
+        if split_name(t)[0] == "total":
+            m, se = (float(v) for v in batch_means(sums[t].sum(axis=1), n_b))
+            if out is None or relative_error(m, se) > relative_error(*out):
+                out = (m, se)
+    return out
 
 
 def _target_values(plan: RunPlan, sums, n_b):
@@ -332,14 +357,14 @@ class _LocalRound:
     def describe(self) -> dict:
         return {"threads": self.threads}
 
-    def run(self, p, tg, wp, states, n_photons, shapes, should_stop, on_progress):
+    def run(self, p, gv, tg, wp, states, n_photons, shapes, should_stop, on_progress):
         ctl = np.zeros(1 + len(states), dtype=np.int64)
         out: dict = {}
 
         def work():
             try:
                 numba.set_num_threads(self.threads)  # per thread in numba
-                out["result"] = _run_kernel(p, tg, wp, states, n_photons, shapes, ctl)
+                out["result"] = _run_kernel(p, gv, tg, wp, states, n_photons, shapes, ctl)
             except BaseException as exc:  # re-raised in the calling thread
                 out["error"] = exc
 
@@ -425,8 +450,8 @@ def run_rounds(plan: RunPlan, runner, rule, progress: _Progress, after_round=())
     rule decides. The rule's ``first`` is the first round's photons.
     """
     B = plan.batches
-    shapes = plan.tallies.shapes()
-    sums = _new_raw(B, {t: shapes[t] for t in plan.names})  # per batch, per order class, over all rounds
+    shapes = plan.layout.shapes
+    sums = _new_raw(B, shapes)  # per batch, per order class, over all rounds
     diag = np.zeros((B, D_SIZE))
     rounds: list[int] = []
     stopped_by = None
@@ -439,7 +464,7 @@ def run_rounds(plan: RunPlan, runner, rule, progress: _Progress, after_round=())
 
         while True:
             states = batch_states(plan.seed, B, len(rounds))
-            d, raw = runner.run(plan.p, plan.tg, wp, states, _split(n_round, B), _variance.shapes(shapes, wp),
+            d, raw = runner.run(plan.p, plan.gv, plan.tg, wp, states, _split(n_round, B), _variance.shapes(shapes, wp),
                                 should_stop, progress.photons)
             for t in plan.names:  # per batch, in round order: the same sums at any thread count
                 sums[t] += raw[t]
@@ -489,7 +514,7 @@ def reduce_rounds(plan: RunPlan, done: _Rounds) -> dict:
     views = tallies.views()
     areas = tallies.areas()
     arrays: dict[str, np.ndarray] = {BATCH_PHOTONS: np.asarray(n_b, dtype=np.int64)}
-    kept = ["total"] + target_tallies(plan.names)
+    kept = [t for t in plan.names if split_name(t)[0] == "total"] + target_tallies(plan.names)
     for t in plan.names:
         by_view = np.einsum("vc,bc...->bv...", W, done.sums[t])
         if t in kept:
@@ -498,15 +523,15 @@ def reduce_rounds(plan: RunPlan, done: _Rounds) -> dict:
             val, se = batch_means(by_view[:, j], n_b)
             arrays[f"{t}/{v}"] = np.asarray(val / areas[t], dtype=np.float64)
             arrays[f"{t}/{v}/stderr"] = np.asarray(se / areas[t], dtype=np.float64)
-            if t in SPATIAL:
+            if is_spatial(t):
                 share, _, flag = heavy_tail(by_view[:, j], n_b)
                 arrays[f"{t}/{v}/max_share"] = np.asarray(share, dtype=np.float64)
                 arrays[f"{t}/{v}/heavy_tail"] = np.asarray(flag, dtype=bool)
-    for e in ENERGY_NAMES:
+    for e in energy_names(plan.geometry):
         val, se = batch_means(done.diag[:, _ENERGY_INDEX[e]], n_b)
         arrays[f"energy/{e}"] = np.asarray(val, dtype=np.float64)
         arrays[f"energy/{e}/stderr"] = np.asarray(se, dtype=np.float64)
-    _edges(tallies, arrays)
+    _edges(tallies, plan.names, arrays)
     return arrays
 
 
@@ -537,7 +562,7 @@ def _stats(plan: RunPlan, runner, rule, done: _Rounds, arrays: dict) -> dict:
         v = float(arrays[key])
         return v if math.isfinite(v) else None
 
-    stats["energy"] = {e: [num(f"energy/{e}"), num(f"energy/{e}/stderr")] for e in ENERGY_NAMES}
+    stats["energy"] = {e: [num(f"energy/{e}"), num(f"energy/{e}/stderr")] for e in energy_names(plan.geometry)}
     stats["total"] = [num("total/all"), num("total/all/stderr")]
     return stats
 
@@ -547,8 +572,9 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
              absorption: str = DEFAULTS["absorption"], boundary: str = DEFAULTS["boundary"],
              max_events: int = DEFAULTS["max_events"], w_min: float = DEFAULTS["w_min"],
              roulette_survival: float = DEFAULTS["roulette_survival"], variance=None,
-             target: Target | None = None, client=None) -> Result:
-    """Trace photons of a pencil beam at ``theta_i`` degrees into a half-space of ``medium``.
+             target: Target | None = None, client=None, geometry=None) -> Result:
+    """Trace photons of a pencil beam at ``theta_i`` degrees into a half-space (or another
+    ``geometry``) of ``medium``.
 
     In parts: :func:`plan_run` validates the inputs, :func:`run_rounds` traces rounds until the
     stop rule (:class:`FixedBudget` or :class:`TargetRule`), Ctrl-C or the time limit ends the
@@ -585,7 +611,14 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
         Trace in rounds until the target (the counted bins and, with ``total_error`` and
         ``max_flagged``, the total and the heavy-tail flags) is met (:mod:`montecarlo.precision`), its time limit has
         passed, or its photon cap is reached. Rounds are decided from whole rounds, so the same
-        seed and target give the same photons and bit-identical tallies at any thread count.
+        seed and target give the same photons and bit-identical tallies at any thread count. On a
+        slab the target counts the bins of both faces.
+    geometry : bssrdf_ref.geometry.HalfSpace or Slab, optional
+        The body the medium fills (None: the half-space z < 0). On a ``Slab(thickness)`` every
+        tally is kept on both faces: reflectance on the top (``Result.value(t, side="reflect")``)
+        and transmittance on the bottom (``side="transmit"``); the energy balance adds the
+        transmitted weight and the unscattered beam (:meth:`Result.energy`). A variance technique
+        that cannot serve the geometry is refused (``ValueError``).
 
     Returns
     -------
@@ -613,7 +646,7 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     """
     plan = plan_run(medium, theta_i, photons, seed, tallies, threads, batches=batches, absorption=absorption,
                     boundary=boundary, max_events=max_events, w_min=w_min, roulette_survival=roulette_survival,
-                    variance=variance, target=target)
+                    variance=variance, target=target, geometry=geometry)
     if client is None:
         runner = _LocalRound(plan.threads)
     else:
@@ -621,7 +654,7 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
 
         runner = DaskRound(client)
     if client is None:  # compile or load the kernels now, so that it never counts in the runtime
-        warm_up(plan.p, plan.tg, plan.wp, plan.tallies.shapes())
+        warm_up(plan.p, plan.gv, plan.tg, plan.wp, plan.layout.shapes)
     cfg = plan.technique
     hooks = [cfg.after_round(plan)] if hasattr(cfg, "after_round") else []
     if target is None:
@@ -650,7 +683,7 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     partial = done.stopped_by in ("interrupt", "workers_lost") or (target is None and n_done < plan.photons)
     res = Result(medium=plan.medium, theta_i=plan.theta_i, photons=n_done, photons_requested=plan.photons,
                  seed=plan.seed, tallies=plan.tallies, options=plan.options, partial=partial, arrays=arrays,
-                 stats=stats, version=bssrdf_ref.__version__, kernel_hash=kernel_hash())
+                 stats=stats, version=bssrdf_ref.__version__, kernel_hash=kernel_hash(), geometry=plan.geometry)
     rule.warn_unmet(done.stopped_by)
     cut, _ = res.energy()["cut_off"]
     _, tot_se = res.total()
@@ -661,16 +694,18 @@ def simulate(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     return res
 
 
-def _edges(t: TallySpec, arrays: dict) -> None:
-    if t.map2d is not None:
-        arrays["map2d/x_edges"] = t.map2d.x.edges
-        arrays["map2d/y_edges"] = t.map2d.y.edges
-    if t.radial is not None:
-        arrays["radial/r_edges"] = t.radial.r.edges
-    for name in ("plane_strip", "plane_sector", "plane_nee"):
-        s = getattr(t, name)
-        if s is not None:
+def _edges(t: TallySpec, names: list, arrays: dict) -> None:
+    """The bin edges of every tally of ``names`` (on every face), ``<name>/<axis>_edges``."""
+    for name in names:
+        tally = split_name(name)[0]
+        s = None if tally == "total" else getattr(t, tally)
+        if tally == "map2d":
             arrays[f"{name}/x_edges"] = s.x.edges
-    if t.direction is not None:
-        arrays["direction/mu_edges"] = t.direction.mu_edges
-        arrays["direction/phi_edges"] = t.direction.phi_edges
+            arrays[f"{name}/y_edges"] = s.y.edges
+        elif tally == "radial":
+            arrays[f"{name}/r_edges"] = s.r.edges
+        elif tally in ("plane_strip", "plane_sector", "plane_nee"):
+            arrays[f"{name}/x_edges"] = s.x.edges
+        elif tally == "direction":
+            arrays[f"{name}/mu_edges"] = s.mu_edges
+            arrays[f"{name}/phi_edges"] = s.phi_edges

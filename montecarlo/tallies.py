@@ -408,68 +408,124 @@ class TallySpec:
         return cls(**kw)
 
     # ---- packing for the kernels ---------------------------------------------------------
-    def geometry(self) -> np.ndarray:
-        """The float64 parameter vector the scoring kernels read (see the ``TG_*`` indices)."""
-        tg = np.zeros(TG_SIZE)
-        if self.map2d is not None:
-            m = self.map2d
-            tg[TG_MAP_X0:TG_MAP_X0 + 6] = (m.x.start, m.x.width, m.x.n, m.y.start, m.y.width, m.y.n)
-        if self.radial is not None:
-            r = self.radial.r
-            tg[TG_RAD_R0:TG_RAD_R0 + 3] = (r.start, r.width, r.n)
-        if self.plane_strip is not None:
-            s = self.plane_strip
-            tg[TG_STRIP_X0:TG_STRIP_X0 + 4] = (s.x.start, s.x.width, s.x.n, 0.5 * s.width)
-        if self.plane_sector is not None:
-            s = self.plane_sector
-            tg[TG_SEC_X0:TG_SEC_X0 + 4] = (s.x.start, s.x.width, s.x.n, math.tan(math.radians(s.half_angle_deg)))
-        if self.plane_nee is not None:
-            s = self.plane_nee
-            near = max(s.x.width, s.width)
-            tg[TG_NEE_X0:TG_NEE_X0 + 6] = (s.x.start, s.x.width, s.x.n, 0.5 * s.width,
-                                           min(s.reach, 1e300), near)
-            tg[TG_NEE_METHOD] = NEE_MIXTURE if s.method == "mixture" else NEE_PER_BIN
-        if self.direction is not None:
-            tg[TG_DIR_NMU] = self.direction.n_mu
-            tg[TG_DIR_NPHI] = self.direction.n_phi
-        tg[TG_NCLS] = self.n_classes
-        return tg
+    def layout(self, sides=("reflect",)) -> "TallyLayout":
+        """Where each tally lives in the kernel's flat buffer, on the face of each of ``sides``
+        (:class:`TallyLayout`)."""
+        return TallyLayout(self, tuple(sides))
 
-    def shapes(self) -> dict[str, tuple[int, ...]]:
-        """Per-batch raw array shape of each tally (leading axis: order class); size 0 when off."""
-        c = self.n_classes
-        m, r, s, sc, n, d = self.map2d, self.radial, self.plane_strip, self.plane_sector, self.plane_nee, self.direction
-        return {
-            "total": (c,),
-            "map2d": (c, m.x.n, m.y.n) if m else (c, 0, 0),
-            "radial": (c, r.r.n) if r else (c, 0),
-            "plane_strip": (c, s.x.n) if s else (c, 0),
-            "plane_sector": (c, sc.x.n) if sc else (c, 0),
-            "plane_nee": (c, n.x.n) if n else (c, 0),
-            "direction": (c, d.n_mu, d.n_phi) if d else (c, 0, 0),
-        }
+    def shapes(self, sides=("reflect",)) -> dict[str, tuple[int, ...]]:
+        """Per-batch raw array shape of each tally (leading axis: order class), by name
+        (:func:`tally_name`), in buffer order."""
+        return self.layout(sides).shapes
+
+    def names(self, sides=("reflect",)) -> list[str]:
+        """The tallies of a run on ``sides``: per face ``total`` first, then :meth:`active`."""
+        return list(self.layout(sides).shapes)
 
     def areas(self) -> dict[str, np.ndarray]:
-        """Bin measure (area, or solid angle for the direction histogram) of each active tally."""
+        """Bin measure (area, or solid angle for the direction histogram) of each active tally, by
+        its name on either face (:func:`tally_name`)."""
         out = {"total": np.array(1.0)}
         for name in self.active():
             out[name] = getattr(self, name).area()
-        return out
+        return {**out, **{tally_name(n, "transmit"): a for n, a in out.items()}}
 
 
-# indices into the geometry vector
-TG_MAP_X0, TG_MAP_DX, TG_MAP_NX, TG_MAP_Y0, TG_MAP_DY, TG_MAP_NY = 0, 1, 2, 3, 4, 5
-TG_RAD_R0, TG_RAD_DR, TG_RAD_NR = 6, 7, 8
-TG_STRIP_X0, TG_STRIP_DX, TG_STRIP_NX, TG_STRIP_HW = 9, 10, 11, 12
-TG_SEC_X0, TG_SEC_DX, TG_SEC_NX, TG_SEC_TAN = 13, 14, 15, 16
-TG_NEE_X0, TG_NEE_DX, TG_NEE_NX, TG_NEE_HW, TG_NEE_REACH, TG_NEE_NEAR = 17, 18, 19, 20, 21, 22
-TG_DIR_NMU, TG_DIR_NPHI, TG_NCLS = 23, 24, 25
-TG_NEE_METHOD = 26
-TG_SIZE = 27
+#: prefix of a tally's name on the bottom face of a slab (the side ``transmit``)
+TRANSMIT = "transmit/"
+
+
+def tally_name(tally: str, side: str = "reflect") -> str:
+    """The name of ``tally`` (``"plane_nee"``) on ``side``: itself on the top face, ``transmit/<tally>``
+    on the bottom face."""
+    return tally if side == "reflect" else TRANSMIT + tally
+
+
+def split_name(name: str) -> tuple[str, str]:
+    """(tally, side) of a name of :func:`tally_name`."""
+    return (name[len(TRANSMIT):], "transmit") if name.startswith(TRANSMIT) else (name, "reflect")
+
+
+# The kernel's tally vector: a header, then one entry per (face, tally), after OpenMC's filters x
+# scores: a face filter and a bin filter, the score a weight, over one flat buffer per batch.
+TG_NCLS, TG_NENTRIES, TG_BUFFER, TG_NEE_TOP, TG_NEE_BOTTOM = range(5)
+TG_HEADER = 8
+TE_KIND, TE_FACE, TE_OFFSET, TE_BINS, TE_P = range(5)
+TE_SIZE = 12
+#: kernel codes of the tally kinds; slot TE_P + i of an entry holds its kind's i-th parameter
+K_TOTAL, K_MAP2D, K_RADIAL, K_STRIP, K_SECTOR, K_NEE, K_DIRECTION = range(1, 8)
+_KIND_CODES = {"total": K_TOTAL, "map2d": K_MAP2D, "radial": K_RADIAL, "plane_strip": K_STRIP,
+               "plane_sector": K_SECTOR, "plane_nee": K_NEE, "direction": K_DIRECTION}
+#: the next-event entry's parameters after its grid (x0, dx, n): half width, reach, near, method
+NEE_HW, NEE_REACH, NEE_NEAR, NEE_METHOD = 3, 4, 5, 6
 NEE_PER_BIN, NEE_MIXTURE = 0.0, 1.0
 #: mixture weights of the hemisphere (cone) and, for g != 0, the phase-function component; the strip
 #: component has the rest (benchmarks/bench_tracer.py --tally)
 NEE_MIX_HEMI, NEE_MIX_PHASE = 0.2, 0.2
+
+
+def _kernel_parameters(name: str, t) -> tuple[tuple[int, ...], tuple[float, ...]]:
+    """(bins per order class, the kernel's parameters) of tally ``name`` with specification ``t``."""
+    if name == "total":
+        return (), ()
+    if name == "map2d":
+        return (t.x.n, t.y.n), (t.x.start, t.x.width, t.x.n, t.y.start, t.y.width, t.y.n)
+    if name == "radial":
+        return (t.r.n,), (t.r.start, t.r.width, t.r.n)
+    if name == "plane_strip":
+        return (t.x.n,), (t.x.start, t.x.width, t.x.n, 0.5 * t.width)
+    if name == "plane_sector":
+        return (t.x.n,), (t.x.start, t.x.width, t.x.n, math.tan(math.radians(t.half_angle_deg)))
+    if name == "plane_nee":
+        return (t.x.n,), (t.x.start, t.x.width, t.x.n, 0.5 * t.width, min(t.reach, 1e300), max(t.x.width, t.width),
+                          NEE_MIXTURE if t.method == "mixture" else NEE_PER_BIN)
+    return (t.n_mu, t.n_phi), (t.n_mu, t.n_phi)
+
+
+class TallyLayout:
+    """The tallies of a :class:`TallySpec` on the face of each of ``sides``, in one flat buffer per batch.
+
+    ``shapes``: name (:func:`tally_name`) -> per-batch shape (order classes, bins...), in buffer
+    order (per face: ``total``, then the active tallies); ``offsets``: name -> its first float;
+    ``size``: floats per batch; ``vector``: the kernel's tally vector (``TG_*``, ``TE_*``).
+    :meth:`views` cuts a buffer (batches, size) into the named arrays without copying.
+    """
+
+    def __init__(self, spec: TallySpec, sides: tuple):
+        faces = [s for s in ("reflect", "transmit") if s in sides]
+        if not faces or len(faces) != len(sides):
+            raise ValueError(f"tally sides must be among reflect, transmit; got {sides!r}")
+        c = spec.n_classes
+        self.shapes, self.offsets, entries = {}, {}, []
+        size = 0
+        for face, side in enumerate(faces):
+            for tally in ["total"] + spec.active():
+                bins, par = _kernel_parameters(tally, None if tally == "total" else getattr(spec, tally))
+                n = int(np.prod(bins, dtype=np.int64))
+                name = tally_name(tally, side)
+                self.shapes[name] = (c,) + bins
+                self.offsets[name] = size
+                entries.append((_KIND_CODES[tally], face, size, n, par))
+                size += c * n
+        self.size = size
+        v = np.zeros(TG_HEADER + TE_SIZE * len(entries))
+        v[TG_NCLS] = c
+        v[TG_NENTRIES] = len(entries)
+        v[TG_BUFFER] = size
+        v[TG_NEE_TOP] = v[TG_NEE_BOTTOM] = -1
+        for e, (kind, face, off, n, par) in enumerate(entries):
+            b = TG_HEADER + TE_SIZE * e
+            v[b + TE_KIND], v[b + TE_FACE], v[b + TE_OFFSET], v[b + TE_BINS] = kind, face, off, n
+            v[b + TE_P:b + TE_P + len(par)] = par
+            if kind == K_NEE:
+                v[TG_NEE_TOP + face] = b
+        self.vector = v
+
+    def views(self, buf: np.ndarray) -> dict[str, np.ndarray]:
+        """The named per-batch arrays of a buffer (batches, >= size), views into it."""
+        nb = buf.shape[0]
+        return {n: buf[:, o:o + int(np.prod(self.shapes[n], dtype=np.int64))].reshape((nb,) + self.shapes[n])
+                for n, o in self.offsets.items()}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -506,43 +562,66 @@ def _bin(v, v0, dv, n):
     return int(t)
 
 
-@njit(cache=True)
-def score_exit(x, y, ux, uy, uz, w, cls, eta, tg, tot, mp, rad, strip, sec, dirh):
-    """Score weight ``w`` leaving the surface at (x, y, 0), inside direction (ux, uy, uz), order class ``cls``.
+@njit(cache=True, inline="always")
+def _plane_bin(tg, b, x, y):
+    """Bin of an exit at (x, y) in the strip |y| < half width of a plane-of-incidence entry, or -1."""
+    if abs(y) < tg[b + TE_P + 3]:
+        return _bin(x, tg[b + TE_P], tg[b + TE_P + 1], int(tg[b + TE_P + 2]))
+    return -1
 
-    Raw sums of weight; :mod:`montecarlo.simulate` divides by photons and bin area.
+
+@njit(cache=True, inline="always")
+def _exit_bin(kind, tg, b, x, y, ux, uy, uz, eta):
+    """The bin (flat, within an order class) of an exit at surface coordinates (x, y) with inside
+    direction (ux, uy, uz) in the tally entry at ``b`` of kind ``kind``, or -1: one scoring
+    function per kind of tally."""
+    if kind == K_TOTAL:
+        return 0
+    if kind == K_MAP2D:
+        i = _bin(x, tg[b + TE_P], tg[b + TE_P + 1], int(tg[b + TE_P + 2]))
+        ny = int(tg[b + TE_P + 5])
+        j = _bin(y, tg[b + TE_P + 3], tg[b + TE_P + 4], ny)
+        return i * ny + j if i >= 0 and j >= 0 else -1
+    if kind == K_RADIAL:
+        return _bin(math.sqrt(x * x + y * y), tg[b + TE_P], tg[b + TE_P + 1], int(tg[b + TE_P + 2]))
+    if kind == K_STRIP or kind == K_NEE:
+        return _plane_bin(tg, b, x, y)
+    if kind == K_SECTOR:
+        if abs(y) < abs(x) * tg[b + TE_P + 3]:
+            return _bin(x, tg[b + TE_P], tg[b + TE_P + 1], int(tg[b + TE_P + 2]))
+        return -1
+    # K_DIRECTION: refract out, n_medium sin(theta_in) = n_out sin(theta_out), eta = n_medium / n_out
+    nmu = int(tg[b + TE_P])
+    s2 = eta * eta * (1.0 - uz * uz)
+    mu_o = math.sqrt(max(0.0, 1.0 - s2))
+    i = min(int(mu_o * nmu), nmu - 1)
+    nphi = int(tg[b + TE_P + 1])
+    j = min(int((math.atan2(uy, ux) + math.pi) / (2.0 * math.pi) * nphi), nphi - 1)
+    return i * nphi + j
+
+
+@njit(cache=True)
+def score_exit(face, x, y, ux, uy, uz, w, cls, eta, direct, tg, buf):
+    """Score weight ``w`` leaving ``face`` at its surface coordinates (x, y), inside direction
+    (ux, uy, uz), order class ``cls``, across relative index ``eta`` (n_medium / n_outside), into
+    every tally entry of that face in the flat buffer ``buf``.
+
+    Raw sums of weight; :mod:`montecarlo.simulate` divides by photons and bin area. A next-event
+    tally (already a density) takes only the exits its estimates do not cover, those of a flight
+    that reflected at a face since its last scattering (``direct`` False), as weight per unit
+    area: the estimate at a vertex is that of the flight's first crossing of a face.
     """
-    tot[cls] += w
-    nx = int(tg[TG_MAP_NX])
-    if nx > 0:
-        i = _bin(x, tg[TG_MAP_X0], tg[TG_MAP_DX], nx)
-        j = _bin(y, tg[TG_MAP_Y0], tg[TG_MAP_DY], int(tg[TG_MAP_NY]))
-        if i >= 0 and j >= 0:
-            mp[cls, i, j] += w
-    nr = int(tg[TG_RAD_NR])
-    if nr > 0:
-        i = _bin(math.sqrt(x * x + y * y), tg[TG_RAD_R0], tg[TG_RAD_DR], nr)
+    for e in range(int(tg[TG_NENTRIES])):
+        b = TG_HEADER + TE_SIZE * e
+        if int(tg[b + TE_FACE]) != face:
+            continue
+        kind = int(tg[b + TE_KIND])
+        if kind == K_NEE and direct:
+            continue
+        i = _exit_bin(kind, tg, b, x, y, ux, uy, uz, eta)
         if i >= 0:
-            rad[cls, i] += w
-    ns = int(tg[TG_STRIP_NX])
-    if ns > 0 and abs(y) < tg[TG_STRIP_HW]:
-        i = _bin(x, tg[TG_STRIP_X0], tg[TG_STRIP_DX], ns)
-        if i >= 0:
-            strip[cls, i] += w
-    nsc = int(tg[TG_SEC_NX])
-    if nsc > 0 and abs(y) < abs(x) * tg[TG_SEC_TAN]:
-        i = _bin(x, tg[TG_SEC_X0], tg[TG_SEC_DX], nsc)
-        if i >= 0:
-            sec[cls, i] += w
-    nmu = int(tg[TG_DIR_NMU])
-    if nmu > 0:
-        # refract out: n_medium sin(theta_in) = n_out sin(theta_out), eta = n_medium / n_out
-        s2 = eta * eta * (1.0 - uz * uz)
-        mu_o = math.sqrt(max(0.0, 1.0 - s2))
-        i = min(int(mu_o * nmu), nmu - 1)
-        nphi = int(tg[TG_DIR_NPHI])
-        j = min(int((math.atan2(uy, ux) + math.pi) / (2.0 * math.pi) * nphi), nphi - 1)
-        dirh[cls, i, j] += w
+            v = w / (tg[b + TE_P + 1] * 2.0 * tg[b + TE_P + NEE_HW]) if kind == K_NEE else w
+            buf[int(tg[b + TE_OFFSET]) + cls * int(tg[b + TE_BINS]) + i] += v
 
 
 @njit(cache=True)
@@ -615,7 +694,7 @@ at 2.6e-10 it is 0 (a sampled direction then divides by zero)."""
 
 
 @njit(cache=True)
-def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng):
+def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, b, buf, rng):
     """Next-event estimate, method ``"per-bin"``: one point in every bin within reach of the vertex.
 
     The photon of weight ``w`` scatters at V = (vx, vy, vz), vz < 0, arriving with direction
@@ -632,20 +711,22 @@ def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng):
     bin k is evaluated only if sigma_t R_k < L + E, R_k the distance from V to the bin rectangle and
     L = ``reach``; so with probability q_k = min(1, exp(L - sigma_t R_k)), and then divided by q_k.
     Its contribution times 1/q_k stays below exp(-L) p_max / R_k^2. Deep vertices (sigma_t depth
-    > L + E) skip all bins. Adds into ``nee``; random numbers come from the tally stream ``rng``.
+    > L + E) skip all bins. Adds into the next-event entry at ``b`` of the tally vector ``tg`` in the
+    flat buffer ``buf``; random numbers come from the tally stream ``rng``.
     """
     depth = -vz
     if depth <= 0.0:
         return
-    reach = tg[TG_NEE_REACH]
+    reach = tg[b + TE_P + NEE_REACH]
     lim = reach - math.log(uniform_open(rng))  # L + E
     if sigma_t * depth >= lim:
         return
-    n = int(tg[TG_NEE_NX])
-    x0 = tg[TG_NEE_X0]
-    dx = tg[TG_NEE_DX]
-    hw = tg[TG_NEE_HW]
-    near2 = tg[TG_NEE_NEAR] * tg[TG_NEE_NEAR]
+    n = int(tg[b + TE_P + 2])
+    x0 = tg[b + TE_P]
+    dx = tg[b + TE_P + 1]
+    hw = tg[b + TE_P + NEE_HW]
+    near2 = tg[b + TE_P + NEE_NEAR] * tg[b + TE_P + NEE_NEAR]
+    out = int(tg[b + TE_OFFSET]) + cls * n
     area = dx * 2.0 * hw
     eta_out = 1.0 / eta
     d2 = depth * depth
@@ -689,7 +770,7 @@ def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee, rng):
         val *= hg_phase(cos_s, g) * math.exp(max(0.0, tau_min - reach) - sigma_t * r)
         if eta != 1.0:
             val *= 1.0 - fresnel_unpolarized(mu, eta_out)
-        nee[cls, k] += w * val
+        buf[out + k] += w * val
 
 
 @njit(cache=True, inline="always")
@@ -787,6 +868,9 @@ def _strip_t_max(h2, depth, mu_c):
 
 
 @njit(cache=True, inline="always")
-def nee_geometry(tg):
-    """The scalars :func:`nee_point` reads, as a tuple (x0, dx, n, half width, reach)."""
-    return tg[TG_NEE_X0], tg[TG_NEE_DX], int(tg[TG_NEE_NX]), tg[TG_NEE_HW], tg[TG_NEE_REACH]
+def nee_geometry(tg, b):
+    """The scalars :func:`nee_point` reads from the next-event entry at ``b`` (an entry of
+    ``TG_NEE_TOP``/``TG_NEE_BOTTOM``, or -1: none), as a tuple (x0, dx, n, half width, reach)."""
+    if b < 0:
+        return 0.0, 1.0, 0, 0.0, 0.0
+    return tg[b + TE_P], tg[b + TE_P + 1], int(tg[b + TE_P + 2]), tg[b + TE_P + NEE_HW], tg[b + TE_P + NEE_REACH]

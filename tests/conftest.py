@@ -37,6 +37,7 @@ def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, varian
     photons per batch). ``batch_means`` of them is what ``simulate(medium, theta_i, photons, seed,
     tallies, batches=batches, variance=variance, **options)`` reports; ``options`` are
     simulate's absorption, boundary, w_min, roulette_survival, max_events (default DEFAULTS)."""
+    from montecarlo.geometry import geometry_vector
     from montecarlo.kernel import D_PHOTONS, launch_parameters
     from montecarlo.rng import batch_states
     from montecarlo import variance as techniques
@@ -49,7 +50,9 @@ def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, varian
     wp = techniques.prepare(variance, medium, tallies, theta_i)[1]
     n_b = np.full(batches, photons // batches, dtype=np.int64)
     n_b[: photons % batches] += 1  # as simulate splits a round
-    diag, raw = trace_batches(p, tallies.geometry(), wp, batch_states(seed, batches, 0), n_b, tallies.shapes())
+    layout = tallies.layout()
+    diag, raw = trace_batches(p, geometry_vector(None, medium.eta), layout.vector, wp, batch_states(seed, batches, 0),
+                              n_b, layout.shapes)
     W, areas, out = tallies.view_weights(), tallies.areas(), {}
     for t in ["total"] + tallies.active():
         by_view = np.einsum("vc,bc...->bv...", W, raw[t])

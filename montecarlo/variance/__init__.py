@@ -72,6 +72,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from bssrdf_ref.geometry import as_geometry
+
 from . import adjoint, dwivedi, hooks, pilot, splitting, stored, windows
 from .adjoint import AdjointWindows
 from .dwivedi import DwivediWalk
@@ -81,7 +83,7 @@ from .stored import StoredWindows
 from .windows import GUIDE_SLOTS, V_GUIDE, WeightWindows, WindowGenerator, off_vector
 
 __all__ = ["TECHNIQUES", "Splitting", "AdjointWindows", "DwivediWalk", "PilotWindows", "StoredWindows", "WeightWindows",
-           "WindowGenerator", "configuration", "record", "prepare", "setup", "shapes", "window_arrays", "window_stats",
+           "WindowGenerator", "configuration", "record", "prepare", "setup", "serves", "shapes", "window_arrays", "window_stats",
            "stored_windows", "first_stored_window", "record_matches", "recorded", "parse", "kernel_modules", "mesh_types", "names", "off_vector"]
 
 #: the techniques by name: name -> module (its ``TECHNIQUE`` is the configuration class)
@@ -113,10 +115,11 @@ def _record(name: str, params: dict, ww: WeightWindows | None) -> dict:
     return {"method": name, **params, **({"windows": ww.digest()} if ww is not None else {})}
 
 
-def setup(variance, medium, tallies, theta_i: float = 0.0) -> tuple:
+def setup(variance, medium, tallies, theta_i: float = 0.0, geometry=None) -> tuple:
     """(configuration, record, weight windows of the first round) of a ``variance=`` argument for
-    ``medium``, ``tallies`` and the incidence angle ``theta_i`` (degrees); (None, None, None) for
-    analog transport.
+    ``medium``, ``tallies`` and the incidence angle ``theta_i`` (degrees) in ``geometry`` (None:
+    the half-space); (None, None, None) for analog transport. A technique that cannot serve the
+    geometry (its configuration's ``geometries``) is refused with a ``ValueError`` saying why.
 
     The record is JSON-safe: the technique's name (``method``), its resolved parameters and the
     digest of its weight windows (``windows``). A technique whose windows come from pilot rounds
@@ -125,9 +128,18 @@ def setup(variance, medium, tallies, theta_i: float = 0.0) -> tuple:
     cfg = configuration(variance)
     if cfg is None:
         return None, None, None
+    serves(cfg, geometry)
     params = cfg.resolve(medium, tallies)
     ww = cfg.windows(medium, tallies, theta_i)
     return cfg, _record(cfg.name, params, ww), ww
+
+
+def serves(cfg, geometry) -> None:
+    """``ValueError`` in one line when technique ``cfg`` cannot serve ``geometry`` (its
+    ``geometries``, with the reason its ``geometry_note`` gives)."""
+    g = as_geometry(geometry)
+    if g.kind not in cfg.geometries:
+        raise ValueError(f"variance {cfg.name} cannot serve a {g.describe()}: {cfg.geometry_note}")
 
 
 def kernel_vector(cfg, params: dict, ww) -> np.ndarray:
@@ -142,9 +154,9 @@ def kernel_vector(cfg, params: dict, ww) -> np.ndarray:
     return vec
 
 
-def prepare(variance, medium, tallies, theta_i: float = 0.0) -> tuple[dict | None, np.ndarray]:
+def prepare(variance, medium, tallies, theta_i: float = 0.0, geometry=None) -> tuple[dict | None, np.ndarray]:
     """(record, kernel window vector) of a ``variance=`` argument (:func:`setup`, :func:`kernel_vector`)."""
-    cfg, rec, ww = setup(variance, medium, tallies, theta_i)
+    cfg, rec, ww = setup(variance, medium, tallies, theta_i, geometry)
     if cfg is None:
         return None, off_vector()
     return rec, kernel_vector(cfg, cfg.resolve(medium, tallies), ww)

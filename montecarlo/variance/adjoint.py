@@ -112,6 +112,8 @@ class AdjointWindows(Technique):
     far_step: float | None = FAR_STEP
 
     name = "adjoint"
+    geometry_note = ("its windows come from the dipole adjoint, the half-space's Green's function, which knows "
+                     "no bottom face")
 
     def resolve(self, medium, tallies) -> dict:
         """The mesh and weighting for ``medium`` and ``tallies``, validated."""

@@ -148,6 +148,7 @@ class DwivediWalk(Technique):
     checkpoint: float | None = CHECKPOINT
 
     name = "dwivedi"
+    geometry_note = "its guided flights' boundary factor assumes the one face at z = 0"
 
     def _window_config(self):
         if self.window_method not in WINDOW_METHODS:

@@ -112,6 +112,7 @@ class PilotWindows(Technique):
     relearn: int = 2
 
     name = "pilot"
+    geometry_note = "its exit importance scores the top face's plane bins only"
     #: rounds the windows are learnt from (a target run gives each the first round's photons)
     pilot_rounds = 2
 

@@ -72,6 +72,7 @@ class Splitting(Technique):
     max_level: int = 30
 
     name = "splitting"
+    geometries = ("halfspace", "slab")  # a lateral importance: the same for every plane face
 
     def resolve(self, medium, tallies) -> dict:
         """The parameters for ``medium`` and ``tallies`` (defaults filled in), validated."""

@@ -27,6 +27,7 @@ class StoredWindows(Technique):
     window: WeightWindows | None = None
 
     name = "stored"
+    geometries = ("halfspace", "slab")  # windows as stored: unbiased in any body their mesh covers
 
     def resolve(self, medium, tallies) -> dict:
         """Nothing to resolve; ``ValueError`` naming ``window`` when it is not a window whose

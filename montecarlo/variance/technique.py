@@ -10,9 +10,13 @@ __all__ = ["Technique"]
 
 
 class Technique:
-    """Base of the frozen configuration dataclasses; ``name`` is the technique's registry key."""
+    """Base of the frozen configuration dataclasses; ``name`` is the technique's registry key,
+    ``geometries`` the geometry kinds (:mod:`bssrdf_ref.geometry`) it serves, and
+    ``geometry_note`` why it serves no other."""
 
     name = ""
+    geometries = ("halfspace",)
+    geometry_note = "its importance is built for the half-space's one face at z = 0"
 
     def to_dict(self) -> dict:
         """The configuration as given (``None`` for a default), JSON-safe."""

@@ -42,6 +42,7 @@ def test_tally_choice_does_not_change_the_walks():
 
 def test_a_batch_is_a_pure_function_of_its_inputs():
     """Batches traced one at a time (as separate tasks would) equal the same batches traced together."""
+    from montecarlo.geometry import geometry_vector
     from montecarlo.kernel import launch_parameters
     from montecarlo.rng import batch_states
     from montecarlo.simulate import DEFAULTS, trace_batches
@@ -51,13 +52,14 @@ def test_a_batch_is_a_pure_function_of_its_inputs():
     p = launch_parameters(m, 30.0, absorption=DEFAULTS["absorption"], boundary=DEFAULTS["boundary"],
                           w_min=DEFAULTS["w_min"], roulette_survival=DEFAULTS["roulette_survival"],
                           max_events=DEFAULTS["max_events"])
-    tg = SPEC.geometry()
+    layout = SPEC.layout()
+    tg, gv = layout.vector, geometry_vector(None, m.eta)
     wp = Splitting().windows(m, SPEC).vector()
     states = batch_states(5, 4)
     n = np.full(4, 200, dtype=np.int64)
-    diag, raw = trace_batches(p, tg, wp, states, n, SPEC.shapes())
+    diag, raw = trace_batches(p, gv, tg, wp, states, n, layout.shapes)
     for b in range(4):
-        d1, r1 = trace_batches(p, tg, wp, states[b:b + 1], n[b:b + 1], SPEC.shapes())
+        d1, r1 = trace_batches(p, gv, tg, wp, states[b:b + 1], n[b:b + 1], layout.shapes)
         assert np.array_equal(d1[0], diag[b])
         for k in raw:
             assert np.array_equal(r1[k][0], raw[k][b]), k

@@ -186,14 +186,16 @@ def test_spherical_rectangle_is_finite_in_degenerate_places():
 def _nee_per_bin_scores(vertex, direction, n_draws, seed=3):
     """Per-bin mean and standard error of nee_per_bin at one vertex (unit weight, sigma_t = 2,
     g = 0, eta = 1) on the bins of the sigma_a = 1 paper panels: [-16.25, 16.25] in 65, width 0.5."""
-    from montecarlo.tallies import PlaneNEE, TallySpec, nee_per_bin
+    from montecarlo.tallies import TG_NEE_TOP, PlaneNEE, TallySpec, nee_per_bin
 
-    tg = TallySpec(plane_nee=PlaneNEE((-16.25, 16.25, 65), 0.5, reach=float("inf"), method="per-bin")).geometry()
+    layout = TallySpec(plane_nee=PlaneNEE((-16.25, 16.25, 65), 0.5, reach=float("inf"), method="per-bin")).layout()
+    tg, off = layout.vector, layout.offsets["plane_nee"]
     st = batch_states(seed, 1, 0)[0, 4:].copy()
-    acc = np.zeros((n_draws, 1, 65))
+    acc = np.zeros((n_draws, layout.size))
     for i in range(n_draws):
-        nee_per_bin(*vertex, *direction, 1.0, 0, 2.0, 0.0, 1.0, tg, acc[i], st)
-    return acc[:, 0].mean(axis=0), acc[:, 0].std(axis=0) / math.sqrt(n_draws)
+        nee_per_bin(*vertex, *direction, 1.0, 0, 2.0, 0.0, 1.0, tg, int(tg[TG_NEE_TOP]), acc[i], st)
+    nee = acc[:, off:off + 65]
+    return nee.mean(axis=0), nee.std(axis=0) / math.sqrt(n_draws)
 
 
 def test_nee_per_bin_at_a_vertex_seen_edge_on():

@@ -1,0 +1,98 @@
+"""The body the photons walk in, as the kernel sees it (DESIGN §1, "Beyond the half-space").
+
+A geometry (:mod:`bssrdf_ref.geometry`) is packed into a float64 vector (:func:`geometry_vector`)
+and answered by four njit functions, so that no step of the walk assumes a surface at z = 0:
+
+* :func:`face_hit`: which face a straight flight of length s from (z, uz) reaches (-1: none);
+* :func:`distance_to_face`: the distance along the flight to that face;
+* :func:`face_normal_cos`: the cosine between the direction and the face's outward normal;
+* :func:`surface_coordinates`: the coordinates of a point of a face in which its tallies bin.
+
+Faces are numbered in the order of :data:`bssrdf_ref.geometry.SIDES`: 0 is the top face z = 0
+(outward normal +z, the side ``reflect``), 1 the bottom face z = -T of a slab (outward normal
+-z, ``transmit``). Both are planes, so a reflection flips uz and a photon moved to a face lies
+exactly on it. The half-space's test is the kernel's original one, ``uz > 0 and z + s uz >= 0``,
+so that its walks are bit for bit those of the kernel before geometries.
+
+The vector: ``[kind, thickness, η below]`` (kind 0: the half-space, 1: the slab; η below the
+relative index n_medium / n_below across the bottom face; the top face's is the medium's η of the
+launch parameters).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from bssrdf_ref.geometry import SIDES, as_geometry
+
+__all__ = ["geometry_vector", "face_hit", "distance_to_face", "face_normal_cos", "surface_coordinates",
+           "face_z", "G_KIND", "G_THICKNESS", "G_ETA_BELOW", "G_SIZE", "HALFSPACE", "SLAB", "TOP", "BOTTOM",
+           "face_names"]
+
+G_KIND, G_THICKNESS, G_ETA_BELOW = range(3)
+G_SIZE = 3
+HALFSPACE, SLAB = 0.0, 1.0
+TOP, BOTTOM = 0, 1
+_KIND_CODE = {"halfspace": HALFSPACE, "slab": SLAB}
+
+
+def geometry_vector(geometry, eta: float) -> np.ndarray:
+    """The kernel's vector of ``geometry`` (None: the half-space) for a medium of relative index ``eta``."""
+    g = as_geometry(geometry)
+    v = np.zeros(G_SIZE)
+    v[G_KIND] = _KIND_CODE[g.kind]
+    if g.kind == "slab":
+        v[G_THICKNESS] = g.thickness
+        v[G_ETA_BELOW] = g.eta_of_side(eta, "transmit")
+    return v
+
+
+def face_names(geometry) -> tuple[str, ...]:
+    """The sides of ``geometry``'s faces, by face index."""
+    return tuple(s for s in SIDES if s in as_geometry(geometry).sides)
+
+
+@njit(cache=True, inline="always")
+def face_hit(gv, z, uz, s):
+    """The face a flight of length ``s`` from depth ``z`` with direction cosine ``uz`` reaches, or -1."""
+    if uz > 0.0 and z + s * uz >= 0.0:
+        return TOP
+    if gv[G_KIND] == SLAB and uz < 0.0 and z + s * uz <= -gv[G_THICKNESS]:
+        return BOTTOM
+    return -1
+
+
+@njit(cache=True, inline="always")
+def distance_to_face(gv, face, z, uz):
+    """Distance along the direction (cosine ``uz``) from depth ``z`` to ``face``."""
+    if face == TOP:
+        return -z / uz
+    return (-gv[G_THICKNESS] - z) / uz
+
+
+@njit(cache=True, inline="always")
+def face_z(gv, face):
+    """The height of a plane face."""
+    return 0.0 if face == TOP else -gv[G_THICKNESS]
+
+
+@njit(cache=True, inline="always")
+def face_normal_cos(face, ux, uy, uz):
+    """Cosine between the direction and the outward normal of ``face`` (> 0 for a photon leaving)."""
+    return uz if face == TOP else -uz
+
+
+@njit(cache=True, inline="always")
+def surface_coordinates(face, x, y, z):
+    """The coordinates in which the tallies of ``face`` bin a point of it: (x, y) on both plane
+    faces (the bottom face's centred under the entry point)."""
+    return x, y
+
+
+@njit(cache=True, inline="always")
+def depth_below(gv, face, z):
+    """Distance of a point at height ``z`` from the plane of ``face`` (> 0 inside)."""
+    if face == TOP:
+        return -z
+    return z + gv[G_THICKNESS]
