@@ -38,7 +38,8 @@ from .plugins import group_entry_points, package_of
 from .validation import require_finite
 
 __all__ = ["main", "build_parser", "Parser", "parse_range", "parse_names", "add_medium_arguments",
-           "medium_from_args", "format_profile", "write_output", "add_model_commands", "add_profile_source",
+           "medium_from_args", "format_profile", "write_output", "write_csv_output", "check_csv_output",
+           "profile_comment", "add_model_commands", "add_profile_source",
            "allow_negative_ranges", "parse_count", "check_writable", "plural", "COMMANDS_GROUP", "EXIT_BAD_INPUT",
            "EXIT_INTERRUPTED"]
 
@@ -197,8 +198,50 @@ def write_output(text: str, output: str | None, out=None) -> None:
         raise ValueError(f"--output {output}: cannot be written ({exc.strerror or exc})") from None
 
 
+def check_csv_output(args) -> None:
+    """Refuse, before any work, a ``--comments`` that is not for CSV and an ``--output`` (with its
+    CSV's sidecar, :func:`bssrdf_ref.sidecar.sidecar_path`) that cannot be written there."""
+    from .sidecar import sidecar_path
+
+    fmt = getattr(args, "format", None) or "csv"
+    if getattr(args, "comments", False) and fmt != "csv":
+        raise ValueError(f"--comments is for --format csv (a --format {fmt} dump holds what its numbers are)")
+    output = getattr(args, "output", None)
+    if output is not None:
+        check_writable(output)
+        if fmt == "csv":
+            check_writable(sidecar_path(output), "--output")
+
+
+def profile_comment(source: str, what: str, medium: Medium, theta_i: float) -> str:
+    """The ``#`` line that ``--comments`` puts before a profile CSV's header: ``source`` (``profile
+    MODEL``), what the values are, and the medium and angle as ``key=value`` words, which
+    ``compare --csv`` reads back."""
+    m = medium
+    return (f"# {source}: {what}; sigma_s={float(m.sigma_s)!r} sigma_a={float(m.sigma_a)!r} g={float(m.g)!r} "
+            f"eta={float(m.eta)!r} theta_i={float(theta_i)!r}")
+
+
+def write_csv_output(text: str, output: str | None, provenance: dict, comment: str | None = None, out=None) -> None:
+    """Write the CSV ``text`` (header on line 1) to ``output`` with its JSON sidecar
+    (``output + ".json"``, holding ``provenance``: :func:`bssrdf_ref.sidecar.write_csv`), or to
+    ``out`` (default stdout) without one when ``output`` is None. ``comment`` (``--comments``)
+    goes on a line of its own before the header, in the file and on stdout alike."""
+    from .sidecar import write_csv
+
+    if comment is not None:
+        text = comment + "\n" + text
+    if output is None:
+        (sys.stdout if out is None else out).write(text)
+        return
+    try:
+        write_csv(output, text, provenance)
+    except OSError as exc:
+        raise ValueError(f"--output {output}: cannot be written ({exc.strerror or exc})") from None
+
+
 def format_profile(fmt: str, model: str, medium: Medium, theta_i: float, x, y, rd, rd_stderr=None) -> str:
-    """CSV (header ``x,y,rd[,rd_stderr]``) or JSON text of one profile."""
+    """CSV (header ``x,y,rd[,rd_stderr]`` on line 1) or JSON text of one profile."""
     x, y, rd = (np.asarray(a, dtype=float) for a in np.broadcast_arrays(x, y, rd))
     cols = {"x": x, "y": y, "rd": rd}
     if rd_stderr is not None:
@@ -243,14 +286,20 @@ def _cmd_profile(args) -> int:
 
     model = get_model(args.model)
     medium = medium_from_args(args)
-    if args.output is not None:
-        check_writable(args.output)
+    check_csv_output(args)
     theta_i = 0.0 if args.theta_i is None else args.theta_i
     x = parse_range(args.x, "x") if args.x is not None else np.linspace(-16.0, 16.0, 321)
     y = _parse_values("0" if args.y is None else args.y, "y")
     x, y = (a.ravel() for a in np.meshgrid(x, y))  # one line of x per y
     rd = model.rd(medium, x, y, theta_i)
-    write_output(format_profile(args.format, model.name, medium, theta_i, x, y, rd), args.output)
+    text = format_profile(args.format, model.name, medium, theta_i, x, y, rd)
+    if args.format != "csv":
+        write_output(text, args.output)
+        return 0
+    provenance = {"command": f"profile {model.name}", "model": model.name, "values": "point values",
+                  "medium": medium.as_dict(), "theta_i": float(theta_i)}
+    comment = profile_comment(f"profile {model.name}", "point values", medium, theta_i) if args.comments else None
+    write_csv_output(text, args.output, provenance, comment)
     return 0
 
 
@@ -272,6 +321,7 @@ _EXAMPLES = {
     "models": "example:\n  bssrdf-ref models",
     "profile": "examples:\n  bssrdf-ref profile standard-dipole --sigma-s 1 --sigma-a 0.01 --x -16:16:321\n"
                "  bssrdf-ref profile directional-dipole --material marble --channel r --theta-i 45 --format json\n"
+               "  bssrdf-ref profile better-dipole --sigma-s 1 --sigma-a 0.01 --output c.csv  # + c.csv.json\n"
                "  bssrdf-ref profile mc --run run.npz --x -16:16:65 --order single",
     "total": "example:\n  bssrdf-ref total better-dipole --sigma-s 1 --sigma-a 0.01 --eta 1.3",
 }
@@ -320,8 +370,14 @@ def add_model_commands(subparsers) -> None:
     sp.add_argument("--x", metavar="START:STOP:N", help="points along x, both ends included (default -16:16:321)")
     sp.add_argument("--y", default=None, metavar="Y",
                     help="the y of every point (default 0), or START:STOP:N for one line of --x per y")
-    sp.add_argument("--format", choices=("csv", "json"), default="csv")
-    sp.add_argument("--output", metavar="FILE", help="write here instead of stdout")
+    sp.add_argument("--format", choices=("csv", "json"), default="csv",
+                    help="csv (the header on line 1) or json (default csv)")
+    sp.add_argument("--output", metavar="FILE",
+                    help="write here instead of stdout; a CSV gets a sidecar FILE.json saying what its numbers are "
+                         "(the medium, the angle; for 'mc' the bins they average over and the run)")
+    sp.add_argument("--comments", action="store_true",
+                    help="put that provenance on a '#' line before the CSV's header as well (for readers told to "
+                         "skip comments, such as pandas' read_csv(comment='#'))")
     sp.set_defaults(func=_cmd_profile)
 
     sp = subparsers.add_parser("total", help="total diffuse reflectance of a model", epilog=_EXAMPLES["total"])

@@ -20,14 +20,15 @@ import sys
 
 import numpy as np
 
-from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_source,
-                            allow_negative_ranges, check_writable, medium_from_args, parse_count, plural, write_output)
+from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_source, allow_negative_ranges,
+                            check_csv_output, check_writable, medium_from_args, parse_count, plural, write_csv_output,
+                            write_output)
 from bssrdf_ref.cli import parse_range as parse_points
 from bssrdf_ref.render.cli import RenderSource, add_render_source
 
 __all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace",
-           "add_profile_mc_options", "run_profile_mc", "load_run", "bins_comment", "check_run_options", "check_floor",
-           "parse_range", "allow_negative_ranges"]
+           "add_profile_mc_options", "run_profile_mc", "load_run", "bins_provenance", "bins_comment",
+           "check_run_options", "check_floor", "parse_range", "allow_negative_ranges"]
 
 TRACE_EXAMPLE = """example:
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.01 --theta-i 45 --photons 1000000 --seed 1 --output run.npz
@@ -333,24 +334,46 @@ def profile_from_run(res, x_range=None, order="all", tally=None):
     return xs, rd[i], se[i], tally
 
 
-def bins_comment(res, tally: str, binned: bool = True) -> str:
-    """The comment line that opens a ``profile mc`` CSV: its values are bin averages, over which
-    bins, of which medium and angle (``key=value`` words, read back by ``compare --csv``).
-    ``grid`` is START:STOP:N bins, as ``trace --grid`` takes it. ``binned`` False: the points of
-    ``--x`` take the value of the bin they fall in."""
-    m = res.medium
+def bins_provenance(res, tally: str, binned: bool = True) -> dict:
+    """Over which bins a ``profile mc`` dump's values are averages: the tally (``tally``), its
+    bins (``grid`` START:STOP:N bins, as ``trace --grid`` takes it; ``r_grid`` for the radial
+    tally), their extent across the plane (``strip_width`` or ``half_angle_deg``), and whether
+    the points are the bin centres (``points``: ``centres``; ``resampled``, the points of ``--x``
+    taking the value of the bin they fall in, when ``binned`` is False). What ``compare --csv``
+    reads back from the sidecar."""
     if tally == "radial":
         e = res.arrays["radial/r_edges"]
-        where = f"bins=radial r_grid={float(e[0])!r}:{float(e[-1])!r}:{e.size - 1}"
+        out = {"tally": "radial", "r_grid": f"{float(e[0])!r}:{float(e[-1])!r}:{e.size - 1}"}
     else:
         e = res.arrays[f"{tally}/x_edges"]
         t = getattr(res.tallies, tally)
-        across = (f"strip_width={float(t.width)!r}" if hasattr(t, "width")
-                  else f"half_angle_deg={float(t.half_angle_deg)!r}")
-        where = f"bins={tally} grid={float(e[0])!r}:{float(e[-1])!r}:{e.size - 1} {across}"
-    at = "points=centres" if binned else "points=resampled"
-    return (f"# profile mc: bin averages, not point values; {where} {at}; sigma_s={float(m.sigma_s)!r} "
+        out = {"tally": tally, "grid": f"{float(e[0])!r}:{float(e[-1])!r}:{e.size - 1}"}
+        if hasattr(t, "width"):
+            out["strip_width"] = float(t.width)
+        else:
+            out["half_angle_deg"] = float(t.half_angle_deg)
+    out["points"] = "centres" if binned else "resampled"
+    return out
+
+
+def bins_comment(res, tally: str, binned: bool = True) -> str:
+    """The ``#`` line that ``profile mc --comments`` puts before the header: its values are bin
+    averages, over which bins (:func:`bins_provenance`), of which medium and angle (``key=value``
+    words, read back by ``compare --csv``)."""
+    m = res.medium
+    b = bins_provenance(res, tally, binned)
+    words = " ".join(f"{'bins' if k == 'tally' else k}={v!r}" if isinstance(v, float)
+                     else f"{'bins' if k == 'tally' else k}={v}" for k, v in b.items() if k != "points")
+    return (f"# profile mc: bin averages, not point values; {words} points={b['points']}; sigma_s={float(m.sigma_s)!r} "
             f"sigma_a={float(m.sigma_a)!r} g={float(m.g)!r} eta={float(m.eta)!r} theta_i={float(res.theta_i)!r}")
+
+
+def _bins_text(b: dict) -> str:
+    """The bins of :func:`bins_provenance` as a phrase: ``plane_nee bins -16.25:16.25:65, strip 0.5``."""
+    if b["tally"] == "radial":
+        return f"radial bins r = {b['r_grid']}"
+    across = (f"strip {b['strip_width']:g}" if "strip_width" in b else f"half-angle {b['half_angle_deg']:g} deg")
+    return f"{b['tally']} bins {b['grid']}, {across}"
 
 
 def load_run(path, option: str = "--run"):
@@ -373,13 +396,15 @@ def load_run(path, option: str = "--run"):
 
 
 def run_profile_mc(args, out=None) -> int:
-    """Run ``bssrdf-ref profile mc``: CSV header ``x,y,rd,rd_stderr`` or JSON
-    ``{model: "mc", medium, theta_i, x, y, rd, rd_stderr, ...}``."""
+    """Run ``bssrdf-ref profile mc``: CSV with the header ``x,y,rd,rd_stderr`` on line 1 (with
+    ``--output FILE``, a sidecar ``FILE.json`` says that the values are bin averages, over which
+    bins, of which medium and run; ``--comments`` says it on a ``#`` line before the header too;
+    to stdout without either, one note on stderr says it), or JSON ``{model: "mc", medium,
+    theta_i, x, y, rd, rd_stderr, bins, ...}``."""
     run = getattr(args, "run", None)
     if not run:
         raise ValueError("profile mc needs --run RUN.npz (a run stored by `bssrdf-ref trace`)")
-    if getattr(args, "output", None) is not None:
-        check_writable(args.output)
+    check_csv_output(args)
     res = load_run(run)
     x_arg = getattr(args, "x", None)
     x_range = None if x_arg is None else parse_range(x_arg, "--x")
@@ -391,20 +416,30 @@ def run_profile_mc(args, out=None) -> int:
         raise ValueError(f"--order must be one of {', '.join(views)}; got {order!r}")
     x, rd, se, tally = profile_from_run(res, x_range, order, tally)
     y = np.zeros_like(x)
+    bins = bins_provenance(res, tally, binned=x_range is None)
     if fmt == "csv":
         buf = io.StringIO()
-        buf.write(bins_comment(res, tally, binned=x_range is None) + "\n")
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(["x", "y", "rd", "rd_stderr"])
         for row in zip(x, y, rd, se):
             w.writerow([repr(float(v)) for v in row])
-        text = buf.getvalue()
+        output = getattr(args, "output", None)
+        comments = bool(getattr(args, "comments", False))
+        provenance = {"command": "profile mc", "model": "mc", "values": "bin averages", "bins": bins,
+                      "medium": res.medium.as_dict(), "theta_i": float(res.theta_i), "order": order,
+                      "run": {"file": str(run), "photons": res.photons, "seed": res.seed, "partial": res.partial}}
+        if output is None and not comments and out is None:
+            print(f"bssrdf-ref: note: the values are bin averages ({_bins_text(bins)}), not point values; the CSV "
+                  "does not say so: --output FILE says it in FILE.json, --comments on a '#' line", file=sys.stderr)
+        write_csv_output(buf.getvalue(), output, provenance,
+                         bins_comment(res, tally, binned=x_range is None) if comments else None, out)
+        return 0
     else:
         def js(a):  # JSON has no NaN: a missing standard error (a 1-batch partial run) becomes null
             return [float(v) if math.isfinite(v) else None for v in a]
 
         doc = {"model": "mc", "medium": res.medium.as_dict(), "theta_i": res.theta_i,
-               "x": js(x), "y": js(y), "rd": js(rd), "rd_stderr": js(se),
+               "x": js(x), "y": js(y), "rd": js(rd), "rd_stderr": js(se), "values": "bin averages", "bins": bins,
                "order": order, "tally": tally, "photons": res.photons, "seed": res.seed,
                "partial": res.partial, "run": str(run)}
         text = json.dumps(doc, indent=1) + "\n"

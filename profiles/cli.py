@@ -22,7 +22,7 @@ __all__ = ["add_commands", "run_scenes", "run_compare", "add_compare_output", "C
 _EXAMPLES = {
     "scenes": "example:\n  bssrdf-ref scenes",
     "compare": "examples:\n  bssrdf-ref compare directional-dipole --scene paper-sa0p01-t45-eta1\n"
-               "  bssrdf-ref profile burley --sigma-s 1 --sigma-a 0.01 --x -16.5:16.5:331 > burley.csv\n"
+               "  bssrdf-ref profile burley --sigma-s 1 --sigma-a 0.01 --x -16:16:641 --output burley.csv\n"
                "  bssrdf-ref compare --csv burley.csv --scene paper-sa0p01-t0-eta1\n"
                "  bssrdf-ref profile directional-dipole --sigma-s 1 --sigma-a 0.01 --theta-i 45 \\\n"
                "      --x -16.5:16.5:661 --y 0:0.25:9 > dd.csv      # lines across the 0.5-wide strip\n"
@@ -64,6 +64,10 @@ def run_scenes(args) -> int:
 def _print_metrics(c) -> None:
     lo, hi = c.x_range
     print(f"  bins used         {c.bins} (|x| in [{lo:g}, {hi:g}] mean free paths, reference rel. error < 5%)")
+    if c.bins_left_out:
+        where = ", ".join(f"[{a:g}, {b:g}]" for a, b in c.left_out_ranges)
+        print(f"  left out          {c.bins_left_out} bin{'s' if c.bins_left_out > 1 else ''} that the curve does "
+              f"not reach across whole: x in {where}")
     print(f"  max rel. error    {100 * c.max_rel_error:.2f}%")
     print(f"  RMS rel. error    {100 * c.rms_rel_error:.2f}%")
 
@@ -129,17 +133,22 @@ def _compare_csv(path: str, ref, run=None) -> CompareOutcome:
         print(f"  RMS z-score       {rms:.2f} ((curve - reference) / both standard errors; about 1 when they agree)")
     what = "the run's" if run is not None else "the scene's"
     if curve.stated:
-        print("  stated in file    " + " ".join(f"{k}={v:g}" for k, v in curve.stated.items()) + f" ({what})")
+        print("  stated in file    " + " ".join(f"{k}={v:g}" for k, v in curve.stated.items())
+              + f" (in {curve.stated_in}; {what})")
     else:
-        print("  stated in file    nothing (a '# sigma_s=.. sigma_a=.. g=.. eta=.. theta_i=..' comment line would be "
-              f"checked against {what})")
+        print(f"  stated in file    nothing (no sidecar {Path(path).name}.json: 'profile --output' writes one, and its "
+              f"medium and angle are checked against {what})")
     if own is not None:
-        how = "its comment says so" if curve.binned else "rd_stderr at the bin centres, as 'profile mc' writes it"
+        how = (f"{curve.stated_in} says so" if curve.binned
+               else "rd_stderr at the bin centres, as 'profile mc' writes it")
         print(f"  bin averages      the file's own values, bin to bin: it is a dump of these very bins ({how})")
     else:
         print("  bin averages      Akima interpolation in log Rd along each line (PCHIP in Rd where a value <= 0), "
               "averaged by the adaptive cubature of the models (to 1e-3 or 0.2 of the reference's standard error) "
               f"(x bin x strip |y| <= {0.5 * ref.strip_width:g}), as for the models")
+    if own is None and curve.rd_stderr is not None and not curve.stated_in:
+        print("  note              taken as point values: nothing says these values with rd_stderr are bin averages "
+              "(a 'profile mc' dump says so in its sidecar: dump it with --output FILE)")
     if own is None and lines == 1 and ref.scene.theta_i > 0:
         print(f"  note              one line at y = 0: across the strip the curve is taken as radially symmetric, "
               f"exact for a radial model; a directional curve needs lines up to |y| = {0.5 * ref.strip_width:g} "
@@ -224,11 +233,14 @@ def add_commands(subparsers) -> None:
         description="Max and RMS relative error of a registered model, or of a profile curve from a CSV file,\n"
                     "on the bins of a scene's stored reference (--scene) or of a run traced with 'bssrdf-ref\n"
                     "trace' (--run): its bins, its standard errors, its heavy-tail flags. The file: header\n"
-                    "x,y,rd[,rd_stderr], as 'bssrdf-ref profile' writes it (point values); x strictly\n"
-                    "increasing along each line of y; a comment '# sigma_s=.. sigma_a=.. g=.. eta=..\n"
-                    "theta_i=..' is checked against the scene or run. A 'profile mc' dump (bin averages) is\n"
-                    "compared bin to bin when its bins are the reference's, and refused otherwise. A bad\n"
-                    f"file or a mismatched run is one line and exit code {EXIT_BAD_INPUT}.",
+                    "x,y,rd[,rd_stderr] on line 1, as 'bssrdf-ref profile' writes it (point values); x strictly\n"
+                    "increasing along each line of y. Its sidecar FILE.json ('profile --output FILE' writes\n"
+                    "it), or a comment '# sigma_s=.. sigma_a=.. g=.. eta=.. theta_i=..', states the medium and\n"
+                    "angle, checked against the scene or run. The curve is compared on the bins it reaches\n"
+                    "across whole; the output lists those it leaves out. A 'profile mc' dump (bin averages,\n"
+                    "its sidecar says over which bins) is compared bin to bin when its bins are the\n"
+                    "reference's, and refused otherwise. A bad file, a curve that reaches no compared bin or\n"
+                    f"a mismatched run is one line and exit code {EXIT_BAD_INPUT}.",
         epilog=_EXAMPLES["compare"])
     sp.add_argument("model", metavar="MODEL", nargs="?", help="a registered model (see 'bssrdf-ref models')")
     sp.add_argument("--csv", metavar="FILE", help="a profile curve to compare instead of a model")

@@ -6,6 +6,9 @@ relative standard error under ``max_rel_stderr`` (5%), is not flagged as heavy-t
 mean free paths); reported as max and RMS relative error, plus the relative error of
 the total. A compared bin where the curve is NaN or infinite is never dropped: its relative
 error is +inf (max and RMS become inf) and its x is listed in ``Comparison.nonfinite_x``.
+A curve that does not reach every bin (a tabulated curve over a shorter x range) is compared on
+the bins it reaches; the others that the reference's rule would compare are listed in
+``Comparison.left_out`` and ``Comparison.left_out_ranges``.
 Model curves are compared as *bin averages* over the same rectangles the tracer
 scores (x bin × strip), converged by the adaptive cubature of :mod:`profiles.bin_average` to
 max(1e-3 relative, 0.2 of the reference's standard error) in every bin, so neither a binning
@@ -38,23 +41,53 @@ class Comparison:
     rel_error: np.ndarray  # per bin, NaN where the bin is not used, +-inf where the curve is not finite
     seconds: float | None = None  # evaluation time of the curve, where measured
     nonfinite_x: tuple[float, ...] = ()  # x of the compared bins where the curve is NaN or infinite
+    #: per bin, True where the reference's rule would compare the bin but the curve does not reach
+    #: across it whole (``covered`` of :func:`compare`); None when the curve reaches every bin
+    left_out: np.ndarray | None = None
+    #: the x ranges (lo, hi) of the left-out bins, adjacent bins merged, in increasing x
+    left_out_ranges: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def bins_left_out(self) -> int:
+        """How many bins :attr:`left_out` lists."""
+        return 0 if self.left_out is None else int(np.count_nonzero(self.left_out))
 
     def as_dict(self) -> dict:
         return {"max_rel_error": self.max_rel_error, "rms_rel_error": self.rms_rel_error,
                 "total_rel_error": self.total_rel_error, "bins": self.bins, "x_range": list(self.x_range),
-                "seconds": self.seconds, "nonfinite_x": list(self.nonfinite_x)}
+                "seconds": self.seconds, "nonfinite_x": list(self.nonfinite_x), "bins_left_out": self.bins_left_out,
+                "left_out_ranges": [list(r) for r in self.left_out_ranges]}
+
+
+def _runs(mask: np.ndarray, edges: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The x ranges of the runs of adjacent True bins of ``mask`` (bins between ``edges``)."""
+    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    d = np.diff(m.astype(np.int8))
+    starts, stops = np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]
+    return tuple((float(edges[a]), float(edges[b])) for a, b in zip(starts, stops))
 
 
 def compare(curve, reference: Reference, total: float | None = None, x_range=(0.5, 16.0),
             max_rel_stderr: float = 0.05, seconds: float | None = None, order: str = "all",
-            curve_bins=None) -> Comparison:
+            curve_bins=None, covered=None) -> Comparison:
     """Metrics of ``curve`` (values on ``reference.x``) against ``reference``.
 
     ``x_range`` is in mean free paths 1/σt' of the scene's medium. ``total`` is the curve's
     integrated total, compared with the reference total of the same ``order`` when given.
     ``order`` is the scattering-order view of the reference: ``"all"``, or ``"single"`` for a
     single-scattering curve. ``curve_bins``, a boolean per bin, leaves out the bins where the
-    curve itself is not good enough (a measured curve's own standard error).
+    curve itself is not good enough (a measured curve's own standard error). ``covered``, a
+    boolean per bin, says which bins the curve reaches across whole (a tabulated curve's x range):
+    the others are not compared, and those the reference's rule would compare are listed in
+    :attr:`Comparison.left_out` and :attr:`Comparison.left_out_ranges`.
+
+    Examples
+    --------
+    >>> import profiles
+    >>> ref = profiles.load("paper-sa0p01-t0-eta1")
+    >>> c = compare(ref.rd, ref, covered=ref.x < 8.0)  # a curve that stops at x = 8
+    >>> c.bins_left_out, c.left_out_ranges
+    (16, ((7.75, 15.75),))
     """
     x, rd, err = reference.profile(order)
     curve = np.asarray(curve, dtype=float)
@@ -67,6 +100,15 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
         rel = (curve - rd) / rd
     flagged = reference.heavy_tail(order)
     use = (ax >= x_range[0]) & (ax <= x_range[1]) & (rel_se < max_rel_stderr) & ~flagged
+    left_out, ranges = None, ()
+    if covered is not None:
+        covered = np.asarray(covered, dtype=bool)
+        if covered.shape != rd.shape:
+            raise ValueError(f"covered must have one value per reference bin ({rd.size}); got shape {covered.shape}")
+        left = use & ~covered
+        if left.any():
+            left_out, ranges = left, _runs(left, reference.x_edges)
+        use &= covered
     if curve_bins is not None:
         use &= np.asarray(curve_bins, dtype=bool)
     bad = use & ~np.isfinite(curve)
@@ -77,7 +119,7 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
         mx = rms = float("nan")
     terr = None if total is None else float(total / reference.result.total(order)[0] - 1.0)
     return Comparison(mx, rms, terr, int(use.sum()), tuple(x_range), rel, seconds,
-                      tuple(float(v) for v in x[bad]))
+                      tuple(float(v) for v in x[bad]), left_out, ranges)
 
 
 def model_bin_averages(model, reference: Reference, order: str | None = None, rtol: float = RTOL,

@@ -9,9 +9,14 @@ length unit, every value finite. The rows of one y form a line, x strictly incre
 One line at y = 0 (the plane of incidence) is enough for a radially symmetric curve and for any
 curve at normal incidence; a directional curve at oblique incidence adds lines across the
 reference's strip, |y| from 0 to at least half the strip width (``bssrdf-ref profile --y
-0:0.25:9``; Rd is symmetric in y, so the sign of y does not matter). Lines starting with ``#``
-are comments; a comment may state the medium and angle as ``key=value`` words
-(``# sigma_s=1 sigma_a=0.01 g=0 eta=1 theta_i=45``), which must then match the scene's.
+0:0.25:9``; Rd is symmetric in y, so the sign of y does not matter).
+
+What the numbers are comes from the file's sidecar ``FILE.json`` (:mod:`bssrdf_ref.sidecar`,
+written with ``--output FILE``): the medium and angle, which must match the scene's, and for a
+``profile mc`` dump that its values are bin averages and over which bins. Lines starting with
+``#`` are comments and may say the same as ``key=value`` words (``# sigma_s=1 sigma_a=0.01 g=0
+eta=1 theta_i=45``; ``--comments`` writes them, and files written before the sidecar have them);
+where the sidecar and a comment both state a key, they must agree.
 
 Bin averages, as for the built-in models
 ----------------------------------------
@@ -22,7 +27,11 @@ s = sign(x) sqrt(x² + y²) from the entry point, Rd(x, y) ≈ Rd0(s), which is 
 curve; further lines correct it by their ratio Rd(x, y_j) / Rd0(s_j), interpolated linearly in
 y² (in log, where positive). The bin average is then :func:`profiles.model_curve`'s adaptive
 cubature (:mod:`profiles.bin_average`), the same one the built-in models get.
-Each line must cover the x edges of every compared bin, with at least one point per bin width.
+
+A bin average needs the whole bin: the curve is compared on the bins that every line reaches
+across, edge to edge, with at least one point per bin width; a compared bin it reaches only in
+part, or not at all, is left out and listed (:attr:`profiles.Comparison.left_out`). A curve that
+reaches no compared bin is refused.
 """
 
 from __future__ import annotations
@@ -35,15 +44,17 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import Akima1DInterpolator, PchipInterpolator
 
+from bssrdf_ref.sidecar import read_sidecar, sidecar_path
+
 from .compare import Comparison, compare, model_curve
 from .store import Reference
 
 __all__ = ["Curve", "read_curve_csv", "TabulatedCurve", "curve_bin_averages", "bin_values", "compare_curve",
-           "required_range", "COMMENT_KEYS", "BIN_KEYS", "HEADERS"]
+           "required_range", "covered_bins", "COMMENT_KEYS", "BIN_KEYS", "HEADERS"]
 
 HEADERS = (("x", "y", "rd"), ("x", "y", "rd", "rd_stderr"))
 COMMENT_KEYS = ("sigma_s", "sigma_a", "g", "eta", "theta_i")
-#: what a binned dump's comment states (``bssrdf-ref profile mc`` writes them): the tally, its bins
+#: what a binned dump's sidecar or comment states (``bssrdf-ref profile mc`` writes them): the tally, its bins
 #: (``grid=START:STOP:N``, N bins, as ``trace --grid`` takes them),
 #: the bins' extent across the plane, and whether the points are the bin centres
 BIN_KEYS = ("bins", "grid", "r_grid", "strip_width", "half_angle_deg", "points")
@@ -54,7 +65,7 @@ MIN_POINTS = 2
 class Curve:
     """A profile read from a file: lines of constant |y| (``ys`` ascending, ``ys[0] == 0``), each
     with its points ``x[j]``, values ``rd[j]`` and standard errors ``rd_stderr[j]`` (or None),
-    and the medium and angle its comment states."""
+    and the medium and angle its sidecar or a comment states."""
 
     ys: np.ndarray
     x: tuple
@@ -62,7 +73,8 @@ class Curve:
     rd_stderr: tuple | None
     stated: dict
     source: str
-    bins: dict = None  # the binning a comment states (BIN_KEYS), or None: point values
+    bins: dict = None  # the binning the sidecar or a comment states (BIN_KEYS), or None: point values
+    stated_in: str = ""  # where the medium, angle and binning were read: the sidecar's name, "a comment", both
 
     @property
     def binned(self) -> bool:
@@ -97,8 +109,52 @@ def _comment_pairs(line: str, where: str) -> tuple[dict, dict]:
     return out, bins
 
 
+def _sidecar_pairs(path: Path) -> tuple[dict, dict, str]:
+    """(medium and angle stated, binning stated, the sidecar's name) of ``path``'s sidecar, in
+    the form of a comment's ``key=value`` words; empty when there is no sidecar. ``ValueError``
+    naming the sidecar and what it lacks."""
+    doc = read_sidecar(path)
+    if doc is None:
+        return {}, {}, ""
+    side = sidecar_path(path).name
+    stated = {}
+    medium = doc.get("medium") or {}
+    for key in COMMENT_KEYS:
+        v = doc.get(key) if key == "theta_i" else medium.get(key)
+        if v is not None:
+            stated[key] = _float(str(v), side, key)
+    values = doc.get("values")
+    if values == "point values":
+        return stated, {}, side
+    if values != "bin averages":
+        raise ValueError(f"{side}: 'values' must be 'point values' or 'bin averages'; got {values!r}")
+    b = doc.get("bins")
+    if not isinstance(b, dict) or not b.get("tally"):
+        raise ValueError(f"{side}: says the values are bin averages but not over which bins ('bins' with its 'tally')")
+    need = ("r_grid",) if b["tally"] == "radial" else ("grid", "points")
+    missing = [k for k in need if k not in b]
+    if b["tally"] != "radial" and "strip_width" not in b and "half_angle_deg" not in b:
+        missing.append("strip_width")
+    if missing:
+        raise ValueError(f"{side}: says the values are bin averages over the {b['tally']} tally but not its "
+                         f"{', '.join(repr(k) for k in missing)} (in 'bins')")
+    bins = {"bins": str(b["tally"]), **{k: str(b[k]) for k in BIN_KEYS if k != "bins" and k in b}}
+    return stated, bins, side
+
+
+def _merge(side: dict, comment: dict, name: str, path: Path) -> dict:
+    """The keys of the sidecar ``name`` and of the comments together; ``ValueError`` where both
+    state a key and differ."""
+    for key in side.keys() & comment.keys():
+        a, b = side[key], comment[key]
+        same = math.isclose(a, b, rel_tol=1e-9) if isinstance(a, float) else str(a) == str(b)
+        if not same:
+            raise ValueError(f"{path}: its sidecar {name} states {key}={a}, its comment {key}={b}")
+    return {**comment, **side}
+
+
 def _read_rows(path: Path):
-    """(header, rows as [line number, values], stated) of a profile CSV."""
+    """(header, rows as [line number, values], stated, bins, where stated) of a profile CSV."""
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -124,14 +180,16 @@ def _read_rows(path: Path):
         rows.append((lineno, [_float(c, where, col) for c, col in zip(cells, header)]))
     if header is None:
         raise ValueError(f"{path}: no header line (x,y,rd or x,y,rd,rd_stderr)")
-    return header, rows, stated, bins
+    s_stated, s_bins, side = _sidecar_pairs(path)
+    where = " and ".join(w for w, have in ((side, side), ("a comment", stated or bins)) if have)
+    return header, rows, _merge(s_stated, stated, side, path), _merge(s_bins, bins, side, path), where
 
 
 def read_curve_csv(path) -> Curve:
     """Read a profile CSV (see the module docstring); ``ValueError`` naming the file, the line
     and what is wrong for a bad one."""
     path = Path(path)
-    header, rows, stated, bins = _read_rows(path)
+    header, rows, stated, bins, where = _read_rows(path)
     lines: dict[float, list] = {}
     for lineno, v in rows:
         lines.setdefault(abs(v[1]), []).append((lineno, v))
@@ -165,7 +223,7 @@ def read_curve_csv(path) -> Curve:
         ses.append(a[:, 3] if header[-1] == "rd_stderr" else None)
     return Curve(ys=np.array(sorted(lines)), x=tuple(xs), rd=tuple(rds),
                  rd_stderr=tuple(ses) if header[-1] == "rd_stderr" else None, stated=stated, source=str(path),
-                 bins=bins or None)
+                 bins=bins or None, stated_in=where)
 
 
 def _line(x: np.ndarray, v: np.ndarray):
@@ -217,8 +275,8 @@ def _compared_bins(reference: Reference, x_range, max_rel_stderr: float) -> np.n
 
 
 def required_range(reference: Reference, x_range=(0.5, 16.0), max_rel_stderr: float = 0.05):
-    """(lo, hi): the x edges of the compared bins, which every line of a curve must cover;
-    None if no bin is compared."""
+    """(lo, hi): the x edges of the compared bins, which a curve covers to be compared on all of
+    them; None if no bin is compared."""
     idx = np.nonzero(_compared_bins(reference, x_range, max_rel_stderr))[0]
     if not idx.size:
         return None
@@ -226,23 +284,45 @@ def required_range(reference: Reference, x_range=(0.5, 16.0), max_rel_stderr: fl
     return float(e[idx.min()]), float(e[idx.max() + 1])
 
 
-def _check_coverage(curve: Curve, reference: Reference, lo: float, hi: float) -> None:
-    name = reference.scene.name
+def covered_bins(curve: Curve, reference: Reference) -> np.ndarray:
+    """Per reference bin: every line of the curve reaches across the whole bin, from its lower x
+    edge to its upper one (a bin average needs the whole bin)."""
+    e = reference.x_edges
+    tol = 1e-9 * float(np.max(np.diff(e)))
+    lo = max(float(x[0]) for x in curve.x)
+    hi = min(float(x[-1]) for x in curve.x)
+    return (e[:-1] >= lo - tol) & (e[1:] <= hi + tol)
+
+
+def _reach(curve: Curve) -> str:
+    """The x range that every line reaches, as text."""
+    lo = max(float(x[0]) for x in curve.x)
+    hi = min(float(x[-1]) for x in curve.x)
+    what = "the line y = 0 covers" if len(curve.ys) == 1 else f"its {len(curve.ys)} lines all cover"
+    return f"{what} x in [{lo:g}, {hi:g}]"
+
+
+def _check_lines(curve: Curve, reference: Reference) -> None:
+    """One line at y = 0, or lines that reach across the reference's strip."""
     half = 0.5 * reference.strip_width
     if len(curve.ys) > 1 and curve.ys[-1] < half * (1 - 1e-9):
-        raise ValueError(f"{curve.source}: the lines reach |y| = {curve.ys[-1]:g}; scene {name}'s strip needs lines "
-                         f"up to |y| = {half:g} (or one line at y = 0 only)")
-    width = float(np.max(np.diff(reference.x_edges)))
+        raise ValueError(f"{curve.source}: the lines reach |y| = {curve.ys[-1]:g}; scene {reference.scene.name}'s "
+                         f"strip needs lines up to |y| = {half:g} (or one line at y = 0 only)")
+
+
+def _check_sampling(curve: Curve, reference: Reference, used: np.ndarray) -> None:
+    """At least one point per bin width along each line, over the compared bins it reaches."""
+    idx = np.nonzero(used)[0]
+    e = reference.x_edges
+    lo, hi = float(e[idx.min()]), float(e[idx.max() + 1])
+    width = float(np.max(np.diff(e)))
     for ay, x in zip(curve.ys, curve.x):
-        if x[0] > lo or x[-1] < hi:
-            raise ValueError(f"{curve.source}: the line y = {ay:g} covers x in [{x[0]:g}, {x[-1]:g}]; the compared "
-                             f"bins of scene {name} need at least [{lo:g}, {hi:g}]")
         xs = np.concatenate([x[x < lo][-1:], x[(x >= lo) & (x <= hi)], x[x > hi][:1]])
         gap = float(np.max(np.diff(xs)))
         if gap > width * (1 + 1e-9):
             raise ValueError(f"{curve.source}: too few points: a gap of {gap:g} in x on the line y = {ay:g} within "
-                             f"the compared bins of scene {name}, wider than their bin width {width:g}; give at "
-                             "least one point per bin")
+                             f"the compared bins of scene {reference.scene.name}, wider than their bin width "
+                             f"{width:g}; give at least one point per bin")
 
 
 def _check_stated(curve: Curve, reference: Reference) -> None:
@@ -250,8 +330,8 @@ def _check_stated(curve: Curve, reference: Reference) -> None:
     want = {**sc.medium.as_dict(), "theta_i": sc.theta_i}
     for key, v in curve.stated.items():
         if not math.isclose(v, want[key], rel_tol=1e-6, abs_tol=1e-12):
-            raise ValueError(f"{curve.source}: the comment states {key}={v:g}, scene {sc.name} has "
-                             f"{key}={want[key]:g}")
+            raise ValueError(f"{curve.source}: {curve.stated_in or 'the file'} states {key}={v:g}, scene {sc.name} "
+                             f"has {key}={want[key]:g}")
 
 
 def _grid_text(edges) -> str:
@@ -278,7 +358,7 @@ def _binning_mismatch(curve: Curve, reference: Reference) -> str | None:
         lo, hi, n = grid.split(":")
         mine = np.linspace(float(lo), float(hi), int(n) + 1)
     except ValueError:
-        return f"its comment states grid={grid!r}, not START:STOP:N"
+        return f"it states grid={grid!r}, not START:STOP:N"
     e = reference.x_edges
     width = float(np.max(np.diff(e)))
     if mine.size != e.size or np.max(np.abs(mine - e)) > 1e-9 * width:
@@ -297,8 +377,8 @@ def _binning_mismatch(curve: Curve, reference: Reference) -> str | None:
 
 def bin_values(curve: Curve, reference: Reference) -> tuple[np.ndarray, np.ndarray | None] | None:
     """The curve's own values on the reference's bins when it is a dump of those very bins (a
-    ``profile mc`` dump of a run on the scene's grid: its comment says so, or, without a comment,
-    ``rd_stderr`` at the bin centres): (values, standard errors). None for point values.
+    ``profile mc`` dump of a run on the scene's grid: its sidecar or comment says so, or, without
+    either, ``rd_stderr`` at the bin centres): (values, standard errors). None for point values.
     ``ValueError`` for a binned dump of other bins: averaging bin averages over the bins a second
     time biases them (by 10 standard errors next to the entry point, 200,000 photons), and there
     is nothing else to hold them against."""
@@ -326,9 +406,11 @@ def curve_bin_averages(curve: Curve, reference: Reference) -> tuple[np.ndarray, 
 def compare_curve(curve: Curve, reference: Reference, x_range=(0.5, 16.0),
                   max_rel_stderr: float = 0.05) -> tuple[Comparison, np.ndarray | None]:
     """:func:`profiles.compare` of the curve's bin averages against the reference's all-orders
-    profile, and the per-bin z-scores (curve - reference) / combined standard error where the
-    curve has standard errors (NaN on the bins not compared). ``ValueError`` when the curve
-    misses the compared bins, is too sparse there, or states another medium or angle.
+    profile, on the compared bins the curve reaches across whole (the others are listed in
+    :attr:`Comparison.left_out`), and the per-bin z-scores (curve - reference) / combined
+    standard error where the curve has standard errors (NaN on the bins not compared).
+    ``ValueError`` when the curve reaches no compared bin whole, is too sparse there, or states
+    another medium or angle.
 
     With standard errors the curve's bins follow the reference's rule too: a bin whose curve
     average has a relative standard error of ``max_rel_stderr`` or more is not compared.
@@ -339,8 +421,16 @@ def compare_curve(curve: Curve, reference: Reference, x_range=(0.5, 16.0),
         raise ValueError(f"scene {reference.scene.name}: no reference bin is precise enough to compare "
                          f"(relative standard error < {max_rel_stderr:g} within the compared range)")
     own = bin_values(curve, reference)
+    covered = None
     if own is None:
-        _check_coverage(curve, reference, *need)
+        _check_lines(curve, reference)
+        covered = covered_bins(curve, reference)
+        wanted = _compared_bins(reference, x_range, max_rel_stderr)
+        if not np.any(covered & wanted):
+            width = float(np.max(np.diff(reference.x_edges)))
+            raise ValueError(f"{curve.source}: {_reach(curve)}, across no whole compared bin of scene "
+                             f"{reference.scene.name} (they lie in [{need[0]:g}, {need[1]:g}], {width:g} wide)")
+        _check_sampling(curve, reference, covered & wanted)
         avg, se = curve_bin_averages(curve, reference)
     else:
         avg, se = own
@@ -348,7 +438,7 @@ def compare_curve(curve: Curve, reference: Reference, x_range=(0.5, 16.0),
     if se is not None:
         with np.errstate(divide="ignore", invalid="ignore"):
             keep = np.abs(se) < max_rel_stderr * np.abs(avg)
-    c = compare(avg, reference, x_range=x_range, max_rel_stderr=max_rel_stderr, curve_bins=keep)
+    c = compare(avg, reference, x_range=x_range, max_rel_stderr=max_rel_stderr, curve_bins=keep, covered=covered)
     if se is None:
         return c, None
     _, rd, err = reference.profile()

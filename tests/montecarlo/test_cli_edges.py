@@ -2,6 +2,7 @@
 before any work, a target whose floor no bin reaches is refused, counts as users type them,
 options named as typed, and ``--tally`` offering only what a run has."""
 
+import json
 import subprocess
 import sys
 
@@ -122,11 +123,21 @@ def test_profile_mc_run_of_the_wrong_kind(tmp_path, run_cli, one_line_error):
     one_line_error(code, out, err, "not found")
 
 
-def test_profile_mc_csv_says_it_holds_bin_averages(run_file, run_cli):
-    code, out, _ = run_cli(["profile", "mc", "--run", str(run_file)])
+def test_profile_mc_csv_says_it_holds_bin_averages(run_file, run_cli, tmp_path):
+    """The header is line 1 of stdout; that the values are bin averages, and over which bins, is
+    said on stderr, in the sidecar of --output, and on a '#' line with --comments."""
+    code, out, err = run_cli(["profile", "mc", "--run", str(run_file)])
+    assert code == 0 and out.splitlines()[0] == "x,y,rd,rd_stderr" and "#" not in out
+    assert len(err.strip().splitlines()) == 1 and "bin averages" in err and "plane_nee bins -2.25:2.25:9" in err
+    code, out, err = run_cli(["profile", "mc", "--run", str(run_file), "--comments"])
     first, header = out.splitlines()[:2]
-    assert code == 0 and first.startswith("# profile mc: bin averages") and header == "x,y,rd,rd_stderr"
+    assert code == 0 and first.startswith("# profile mc: bin averages") and header == "x,y,rd,rd_stderr" and not err
     assert "bins=plane_nee" in first and "grid=-2.25:2.25:9" in first and "points=centres" in first
+    code, out, err = run_cli(["profile", "mc", "--run", str(run_file), "--output", str(tmp_path / "d.csv")])
+    side = json.loads((tmp_path / "d.csv.json").read_text())
+    assert code == 0 and out == "" and not err
+    assert side["values"] == "bin averages" and side["bins"]["tally"] == "plane_nee"
+    assert side["bins"]["grid"] == "-2.25:2.25:9" and side["bins"]["points"] == "centres"
 
 
 def test_a_closed_pipe_ends_quietly():

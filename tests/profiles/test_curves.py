@@ -106,7 +106,7 @@ GOOD = "x,y,rd\n" + "".join(ROWS)
     ("x,y,rd\n" + "".join(ROWS[:200] + ROWS[201:202] + ROWS[200:201] + ROWS[202:]), "unsorted"),
     ("x,y,rd\n" + "".join(ROWS[:201] + ROWS[200:]), "duplicate"),
     ("x,y,rd\n0,0,1\n", "too few points"),
-    ("x,y,rd\n" + "".join(f"{x:g},0,1\n" for x in np.linspace(-5, 5, 101)), "need at least [-"),
+    ("x,y,rd\n" + "".join(f"{x:g},0,1\n" for x in np.linspace(-0.4, 0.4, 9)), "across no whole compared bin"),
     ("x,y,rd\n" + "".join(f"{x:g},0,1\n" for x in np.linspace(-17, 17, 18)), "too few points: a gap"),
     (GOOD.replace("\n1,0,", "\n1,0,1,", 1), "4 values"),
     (GOOD + "0,0.5,1\n0,-0.5,1\n", "symmetric in y"),
