@@ -28,12 +28,13 @@ from bssrdf_ref.render.cli import RenderSource, add_render_source
 
 __all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace",
            "add_profile_mc_options", "run_profile_mc", "load_run", "bins_provenance", "bins_comment",
-           "check_run_options", "check_floor", "parse_range", "allow_negative_ranges"]
+           "check_run_options", "check_floor", "parse_range", "allow_negative_ranges", "technique_line"]
 
 TRACE_EXAMPLE = """example:
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.01 --theta-i 45 --photons 1000000 --seed 1 --output run.npz
   bssrdf-ref trace --material marble --channel r --photons 200000 --grid=-8.25:8.25:33 --output marble.npz
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.1 --theta-i 45 --target-error 0.02 --time-limit 60 --output run.npz
+  bssrdf-ref trace --sigma-s 3 --sigma-a 0.7 --g 0.9 --theta-i 80 --photons 4e6 --optimize total --output t.npz
 """
 
 
@@ -113,6 +114,10 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     g.add_argument("--time-limit", type=float, default=None,
                    help="stop after this many seconds even if the target is not met (the run is still saved)")
     e = p.add_argument_group("estimators and run")
+    e.add_argument("--optimize", choices=("bins", "total"), default="bins",
+                   help="what the default technique is chosen for: the worst counted bin (bins, the default) or "
+                        "the total diffuse reflectance alone (total: the analog strip tally, no variance reduction; "
+                        "montecarlo.estimators.choose)")
     e.add_argument("--variance", default=None, metavar="NAME",
                    help="variance reduction: none or a technique of montecarlo.variance (splitting, adjoint, pilot, dwivedi) "
                         "(default: the scene's choice by montecarlo.estimators.choose)")
@@ -241,7 +246,7 @@ def run_trace(args, out=None) -> int:
     medium = medium_from_args(args)
     target = target_from_args(args)
     grid = parse_range(args.grid, "--grid")
-    choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])))
+    choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])), optimize=args.optimize)
     spec = tallies_from_args(args, choice)
     check_floor(target, spec)
     var = variance_from_args(args, choice)
@@ -277,6 +282,7 @@ def run_trace(args, out=None) -> int:
     why = " (the cluster lost its workers: partial run)" if ran.get("lost") else " (interrupted: partial run)"
     print(f"{res.photons} photons{why if res.partial else ''} in {s['runtime_s']:.2f} s "
           f"on {where}: {s['photons_per_s']:.3g} photons/s, {s['events_per_s']:.3g} events/s", file=out)
+    print(technique_line(args, choice, spec, var), file=out)
     print(f"wrote {path} and {path.with_suffix('.json')}", file=out)
     if ran.get("lost"):
         print(f"bssrdf-ref: error: {ran['lost']}; the {res.photons:,d} photons of the finished batches are saved in "
@@ -287,6 +293,37 @@ def run_trace(args, out=None) -> int:
               "as a partial run", file=sys.stderr)
         return EXIT_INTERRUPTED
     return 0
+
+
+#: the run line's words for each variance technique (``none``: analog transport)
+_TECHNIQUE_TEXT = {"none": "no variance reduction", "splitting": "lateral splitting",
+                   "adjoint": "the dipole adjoint's weight windows", "pilot": "weight windows learnt in pilot rounds",
+                   "dwivedi": "the Dwivedi walk in the adjoint's windows", "stored": "stored weight windows"}
+
+
+def technique_line(args, choice: dict, spec, var) -> str:
+    """The run line that names the run's technique (its plane tally and variance technique) and
+    the quantity it was chosen for (``choice["optimize"]`` of :func:`montecarlo.estimators.choose`),
+    or that the options asked for it."""
+    from .estimators import OPTIMIZE
+
+    planes = []
+    if spec.plane_nee is not None:
+        planes.append(f"next-event plane tally ({spec.plane_nee.method})")
+    if spec.plane_strip is not None:
+        planes.append("analog strip plane tally")
+    name = "none" if var is None else var.name
+    what = f"{' and '.join(planes) or 'no plane tally'} with {_TECHNIQUE_TEXT.get(name, name)}"
+    split = None if args.split is None else ("--split" if args.split else "--no-split")
+    asked = [o for o in ("--estimator" if args.estimator is not None else None,
+                         "--variance" if args.variance is not None else split) if o]
+    opt = choice["optimize"]
+    rule = f"the rule's pick for {OPTIMIZE[opt]} (--optimize {opt}; montecarlo.estimators.choose)"
+    if len(asked) == 2:
+        return f"technique: {what}, as asked ({', '.join(asked)})"
+    if asked:
+        return f"technique: {what}: {asked[0]} as asked, the rest {rule}"
+    return f"technique: {what}, {rule}"
 
 
 # ---- profile mc ------------------------------------------------------------------------------------

@@ -6,14 +6,22 @@ is asked for. The rule comes from the figures of merit measured on catalogue sce
 variance technique); the tables and their reading are in ``benchmarks/estimators.md``, whose
 technique table records this rule's choice per scene (tests/montecarlo/test_estimators_rule.py
 holds the rule against the measured figures).
+
+A run's technique is chosen for one quantity (``optimize``, ``bssrdf-ref trace --optimize``):
+``"bins"``, the worst counted bin's figure of merit (the default, the rule above), or
+``"total"``, the total diffuse reflectance's figure of merit alone (:func:`choose_for_total`,
+measured by ``benchmarks/bench_total_fom.py``).
 """
 
 from __future__ import annotations
 
 from bssrdf_ref.medium import Medium
 
-__all__ = ["choose", "choose_variance", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO", "PILOT_FROM_THETA",
-           "PILOT_FROM_G"]
+__all__ = ["choose", "choose_variance", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
+           "PILOT_FROM_THETA", "PILOT_FROM_G"]
+
+#: what a run's technique can be chosen for: the quantity whose figure of merit it maximises
+OPTIMIZE = {"bins": "the worst counted bin", "total": "the total"}
 
 
 #: beyond this many transport mean free paths of counted range, the per-bin next-event tally
@@ -59,9 +67,29 @@ def choose_variance(medium: Medium, theta_i: float) -> tuple[str, str]:
                        f"g < {PILOT_FROM_G:g}")
 
 
-def choose(medium: Medium, theta_i: float, r_max: float | None = None) -> dict:
-    """``{"plane_estimator", "nee_method", "variance", "reason"}`` for a scene whose counted bins
-    reach ``r_max`` (the medium's length unit; None: not known) from the entry point.
+def choose_for_total(medium: Medium, theta_i: float) -> dict:
+    """The technique for the total diffuse reflectance alone: the analog strip tally without
+    variance reduction, for every scene.
+
+    Measured by ``benchmarks/bench_total_fom.py`` (benchmarks/estimators.md, "The total's figure
+    of merit"): at one photon budget per scene, FOM = 1 / (seconds x relative variance of the
+    total), every plane tally with every technique; on the 5 scenes (α' 0.3-0.99, θi 0-80°,
+    η 1 and 1.3, g 0 and 0.9) the analog strip was the best in each, at 5.4-13x the figure of
+    merit of :func:`choose`'s pick for the bins. Weight windows and splitting aim the tracks at
+    the far bins; the total is made near the entry point, where analog transport already
+    places them, so they add time and no precision; the next-event tally adds time only.
+    Same keys as :func:`choose`.
+    """
+    return {"plane_estimator": "strip", "nee_method": "mixture", "variance": "none", "optimize": "total",
+            "reason": "analog strip, no variance reduction: the best figure of merit of the total in each of 5 "
+                      "measured scenes (benchmarks/estimators.md)"}
+
+
+def choose(medium: Medium, theta_i: float, r_max: float | None = None, optimize: str = "bins") -> dict:
+    """``{"plane_estimator", "nee_method", "variance", "optimize", "reason"}`` for a scene whose
+    counted bins reach ``r_max`` (the medium's length unit; None: not known) from the entry point,
+    chosen for ``optimize`` (:data:`OPTIMIZE`): ``"bins"``, the rule below; ``"total"``,
+    :func:`choose_for_total`.
 
     Next-event estimation on the plane bins for every scene: the far bins, where the targets
     bind, get tracks from the windows and a score from every vertex near them. The per-vertex
@@ -73,10 +101,15 @@ def choose(medium: Medium, theta_i: float, r_max: float | None = None) -> dict:
     (benchmarks/bench_time_to_accuracy.py). ``variance`` is the technique of
     :mod:`montecarlo.variance` that :func:`choose_variance` picks (``simulate(..., variance=...)``).
     """
+    if optimize not in OPTIMIZE:
+        raise ValueError(f"optimize must be one of {', '.join(OPTIMIZE)}; got {optimize!r}")
+    if optimize == "total":
+        return choose_for_total(medium, theta_i)
     far = r_max is not None and r_max / medium.mean_free_path > PER_BIN_BEYOND_MFP
     method = "per-bin" if far else "mixture"
     var, why_var = choose_variance(medium, theta_i)
     why = (f"per-bin next-event: bins beyond {PER_BIN_BEYOND_MFP:g} mean free paths" if far
            else "next-event mixture: fastest to the target in 8 of 14 measured scenes, within 2x in 12 "
                 "(benchmarks/estimators.md)")
-    return {"plane_estimator": "nee", "nee_method": method, "variance": var, "reason": f"{why}; {why_var}"}
+    return {"plane_estimator": "nee", "nee_method": method, "variance": var, "optimize": "bins",
+            "reason": f"{why}; {why_var}"}
