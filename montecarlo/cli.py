@@ -20,19 +20,21 @@ import sys
 
 import numpy as np
 
-from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_source,
-                            allow_negative_ranges, check_writable, medium_from_args, parse_count, plural, write_output)
+from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_source, allow_negative_ranges,
+                            check_csv_output, check_writable, medium_from_args, parse_count, plural, write_csv_output,
+                            write_output)
 from bssrdf_ref.cli import parse_range as parse_points
 from bssrdf_ref.render.cli import RenderSource, add_render_source
 
 __all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace",
-           "add_profile_mc_options", "run_profile_mc", "load_run", "bins_comment", "check_run_options", "check_floor",
-           "parse_range", "allow_negative_ranges"]
+           "add_profile_mc_options", "run_profile_mc", "load_run", "bins_provenance", "bins_comment",
+           "check_run_options", "check_floor", "parse_range", "allow_negative_ranges", "technique_line"]
 
 TRACE_EXAMPLE = """example:
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.01 --theta-i 45 --photons 1000000 --seed 1 --output run.npz
   bssrdf-ref trace --material marble --channel r --photons 200000 --grid=-8.25:8.25:33 --output marble.npz
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.1 --theta-i 45 --target-error 0.02 --time-limit 60 --output run.npz
+  bssrdf-ref trace --sigma-s 3 --sigma-a 0.7 --g 0.9 --theta-i 80 --photons 4e6 --optimize total --output t.npz
 """
 
 
@@ -112,6 +114,10 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     g.add_argument("--time-limit", type=float, default=None,
                    help="stop after this many seconds even if the target is not met (the run is still saved)")
     e = p.add_argument_group("estimators and run")
+    e.add_argument("--optimize", choices=("bins", "total"), default="bins",
+                   help="what the default technique is chosen for: the worst counted bin (bins, the default) or "
+                        "the total diffuse reflectance alone (total: the analog strip tally, no variance reduction; "
+                        "montecarlo.estimators.choose)")
     e.add_argument("--variance", default=None, metavar="NAME",
                    help="variance reduction: none or a technique of montecarlo.variance (splitting, adjoint, pilot, dwivedi) "
                         "(default: the scene's choice by montecarlo.estimators.choose)")
@@ -240,7 +246,7 @@ def run_trace(args, out=None) -> int:
     medium = medium_from_args(args)
     target = target_from_args(args)
     grid = parse_range(args.grid, "--grid")
-    choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])))
+    choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])), optimize=args.optimize)
     spec = tallies_from_args(args, choice)
     check_floor(target, spec)
     var = variance_from_args(args, choice)
@@ -276,6 +282,7 @@ def run_trace(args, out=None) -> int:
     why = " (the cluster lost its workers: partial run)" if ran.get("lost") else " (interrupted: partial run)"
     print(f"{res.photons} photons{why if res.partial else ''} in {s['runtime_s']:.2f} s "
           f"on {where}: {s['photons_per_s']:.3g} photons/s, {s['events_per_s']:.3g} events/s", file=out)
+    print(technique_line(args, choice, spec, var), file=out)
     print(f"wrote {path} and {path.with_suffix('.json')}", file=out)
     if ran.get("lost"):
         print(f"bssrdf-ref: error: {ran['lost']}; the {res.photons:,d} photons of the finished batches are saved in "
@@ -286,6 +293,37 @@ def run_trace(args, out=None) -> int:
               "as a partial run", file=sys.stderr)
         return EXIT_INTERRUPTED
     return 0
+
+
+#: the run line's words for each variance technique (``none``: analog transport)
+_TECHNIQUE_TEXT = {"none": "no variance reduction", "splitting": "lateral splitting",
+                   "adjoint": "the dipole adjoint's weight windows", "pilot": "weight windows learnt in pilot rounds",
+                   "dwivedi": "the Dwivedi walk in the adjoint's windows", "stored": "stored weight windows"}
+
+
+def technique_line(args, choice: dict, spec, var) -> str:
+    """The run line that names the run's technique (its plane tally and variance technique) and
+    the quantity it was chosen for (``choice["optimize"]`` of :func:`montecarlo.estimators.choose`),
+    or that the options asked for it."""
+    from .estimators import OPTIMIZE
+
+    planes = []
+    if spec.plane_nee is not None:
+        planes.append(f"next-event plane tally ({spec.plane_nee.method})")
+    if spec.plane_strip is not None:
+        planes.append("analog strip plane tally")
+    name = "none" if var is None else var.name
+    what = f"{' and '.join(planes) or 'no plane tally'} with {_TECHNIQUE_TEXT.get(name, name)}"
+    split = None if args.split is None else ("--split" if args.split else "--no-split")
+    asked = [o for o in ("--estimator" if args.estimator is not None else None,
+                         "--variance" if args.variance is not None else split) if o]
+    opt = choice["optimize"]
+    rule = f"the rule's pick for {OPTIMIZE[opt]} (--optimize {opt}; montecarlo.estimators.choose)"
+    if len(asked) == 2:
+        return f"technique: {what}, as asked ({', '.join(asked)})"
+    if asked:
+        return f"technique: {what}: {asked[0]} as asked, the rest {rule}"
+    return f"technique: {what}, {rule}"
 
 
 # ---- profile mc ------------------------------------------------------------------------------------
@@ -333,24 +371,46 @@ def profile_from_run(res, x_range=None, order="all", tally=None):
     return xs, rd[i], se[i], tally
 
 
-def bins_comment(res, tally: str, binned: bool = True) -> str:
-    """The comment line that opens a ``profile mc`` CSV: its values are bin averages, over which
-    bins, of which medium and angle (``key=value`` words, read back by ``compare --csv``).
-    ``grid`` is START:STOP:N bins, as ``trace --grid`` takes it. ``binned`` False: the points of
-    ``--x`` take the value of the bin they fall in."""
-    m = res.medium
+def bins_provenance(res, tally: str, binned: bool = True) -> dict:
+    """Over which bins a ``profile mc`` dump's values are averages: the tally (``tally``), its
+    bins (``grid`` START:STOP:N bins, as ``trace --grid`` takes it; ``r_grid`` for the radial
+    tally), their extent across the plane (``strip_width`` or ``half_angle_deg``), and whether
+    the points are the bin centres (``points``: ``centres``; ``resampled``, the points of ``--x``
+    taking the value of the bin they fall in, when ``binned`` is False). What ``compare --csv``
+    reads back from the sidecar."""
     if tally == "radial":
         e = res.arrays["radial/r_edges"]
-        where = f"bins=radial r_grid={float(e[0])!r}:{float(e[-1])!r}:{e.size - 1}"
+        out = {"tally": "radial", "r_grid": f"{float(e[0])!r}:{float(e[-1])!r}:{e.size - 1}"}
     else:
         e = res.arrays[f"{tally}/x_edges"]
         t = getattr(res.tallies, tally)
-        across = (f"strip_width={float(t.width)!r}" if hasattr(t, "width")
-                  else f"half_angle_deg={float(t.half_angle_deg)!r}")
-        where = f"bins={tally} grid={float(e[0])!r}:{float(e[-1])!r}:{e.size - 1} {across}"
-    at = "points=centres" if binned else "points=resampled"
-    return (f"# profile mc: bin averages, not point values; {where} {at}; sigma_s={float(m.sigma_s)!r} "
+        out = {"tally": tally, "grid": f"{float(e[0])!r}:{float(e[-1])!r}:{e.size - 1}"}
+        if hasattr(t, "width"):
+            out["strip_width"] = float(t.width)
+        else:
+            out["half_angle_deg"] = float(t.half_angle_deg)
+    out["points"] = "centres" if binned else "resampled"
+    return out
+
+
+def bins_comment(res, tally: str, binned: bool = True) -> str:
+    """The ``#`` line that ``profile mc --comments`` puts before the header: its values are bin
+    averages, over which bins (:func:`bins_provenance`), of which medium and angle (``key=value``
+    words, read back by ``compare --csv``)."""
+    m = res.medium
+    b = bins_provenance(res, tally, binned)
+    words = " ".join(f"{'bins' if k == 'tally' else k}={v!r}" if isinstance(v, float)
+                     else f"{'bins' if k == 'tally' else k}={v}" for k, v in b.items() if k != "points")
+    return (f"# profile mc: bin averages, not point values; {words} points={b['points']}; sigma_s={float(m.sigma_s)!r} "
             f"sigma_a={float(m.sigma_a)!r} g={float(m.g)!r} eta={float(m.eta)!r} theta_i={float(res.theta_i)!r}")
+
+
+def _bins_text(b: dict) -> str:
+    """The bins of :func:`bins_provenance` as a phrase: ``plane_nee bins -16.25:16.25:65, strip 0.5``."""
+    if b["tally"] == "radial":
+        return f"radial bins r = {b['r_grid']}"
+    across = (f"strip {b['strip_width']:g}" if "strip_width" in b else f"half-angle {b['half_angle_deg']:g} deg")
+    return f"{b['tally']} bins {b['grid']}, {across}"
 
 
 def load_run(path, option: str = "--run"):
@@ -373,13 +433,15 @@ def load_run(path, option: str = "--run"):
 
 
 def run_profile_mc(args, out=None) -> int:
-    """Run ``bssrdf-ref profile mc``: CSV header ``x,y,rd,rd_stderr`` or JSON
-    ``{model: "mc", medium, theta_i, x, y, rd, rd_stderr, ...}``."""
+    """Run ``bssrdf-ref profile mc``: CSV with the header ``x,y,rd,rd_stderr`` on line 1 (with
+    ``--output FILE``, a sidecar ``FILE.json`` says that the values are bin averages, over which
+    bins, of which medium and run; ``--comments`` says it on a ``#`` line before the header too;
+    to stdout without either, one note on stderr says it), or JSON ``{model: "mc", medium,
+    theta_i, x, y, rd, rd_stderr, bins, ...}``."""
     run = getattr(args, "run", None)
     if not run:
         raise ValueError("profile mc needs --run RUN.npz (a run stored by `bssrdf-ref trace`)")
-    if getattr(args, "output", None) is not None:
-        check_writable(args.output)
+    check_csv_output(args)
     res = load_run(run)
     x_arg = getattr(args, "x", None)
     x_range = None if x_arg is None else parse_range(x_arg, "--x")
@@ -391,20 +453,30 @@ def run_profile_mc(args, out=None) -> int:
         raise ValueError(f"--order must be one of {', '.join(views)}; got {order!r}")
     x, rd, se, tally = profile_from_run(res, x_range, order, tally)
     y = np.zeros_like(x)
+    bins = bins_provenance(res, tally, binned=x_range is None)
     if fmt == "csv":
         buf = io.StringIO()
-        buf.write(bins_comment(res, tally, binned=x_range is None) + "\n")
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(["x", "y", "rd", "rd_stderr"])
         for row in zip(x, y, rd, se):
             w.writerow([repr(float(v)) for v in row])
-        text = buf.getvalue()
+        output = getattr(args, "output", None)
+        comments = bool(getattr(args, "comments", False))
+        provenance = {"command": "profile mc", "model": "mc", "values": "bin averages", "bins": bins,
+                      "medium": res.medium.as_dict(), "theta_i": float(res.theta_i), "order": order,
+                      "run": {"file": str(run), "photons": res.photons, "seed": res.seed, "partial": res.partial}}
+        if output is None and not comments and out is None:
+            print(f"bssrdf-ref: note: the values are bin averages ({_bins_text(bins)}), not point values; the CSV "
+                  "does not say so: --output FILE says it in FILE.json, --comments on a '#' line", file=sys.stderr)
+        write_csv_output(buf.getvalue(), output, provenance,
+                         bins_comment(res, tally, binned=x_range is None) if comments else None, out)
+        return 0
     else:
         def js(a):  # JSON has no NaN: a missing standard error (a 1-batch partial run) becomes null
             return [float(v) if math.isfinite(v) else None for v in a]
 
         doc = {"model": "mc", "medium": res.medium.as_dict(), "theta_i": res.theta_i,
-               "x": js(x), "y": js(y), "rd": js(rd), "rd_stderr": js(se),
+               "x": js(x), "y": js(y), "rd": js(rd), "rd_stderr": js(se), "values": "bin averages", "bins": bins,
                "order": order, "tally": tally, "photons": res.photons, "seed": res.seed,
                "partial": res.partial, "run": str(run)}
         text = json.dumps(doc, indent=1) + "\n"
