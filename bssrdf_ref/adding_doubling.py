@@ -13,12 +13,12 @@ boundaries. What this module adds, and why:
   reflection at the entry (``add_same_slides`` adds ``R01``), so the exact Fresnel reflectance at
   θi is subtracted to get the quantity of DESIGN §1 (that of the tracer's ``Result.total()``).
 * **Oblique incidence.** ``Sample.rt`` handles normal incidence only (for ``nu_0 != 1`` its
-  ``rt_matrices`` means to return an empty layer, and raises AttributeError in 0.5.3). The reflection matrix R[i, j] holds the reflection for
-  light arriving from air in the direction that refracts to the quadrature cosine ν_j, so a
-  quadrature with a node at the refracted cosine ν_t = cos θt gives the oblique albedo
-  Σ_i 2ν_i w_i R[i, j] (sum over the directions that leave, ν_i above the critical cosine) exactly
-  as ``UX1_and_UXU`` does for the column ν = 1.
-* **Own quadrature.** iadpython's ``radau`` computes its nodes from ``scipy.special.legendre``
+  ``rt_matrices`` means to return an empty layer, and raises AttributeError in 0.5.3). The
+  reflection matrix R[i, j] holds the reflection for light arriving from air in the direction
+  that refracts to the quadrature cosine ν_j, so a quadrature with a node at the refracted cosine
+  ν_t = cos θt gives the oblique albedo Σ_i 2ν_i w_i R[i, j] (sum over the directions that leave,
+  ν_i above the critical cosine) exactly as ``UX1_and_UXU`` does for the column ν = 1.
+* **Own quadrature.** iadpython's ``radau`` computes its weights from ``scipy.special.legendre``
   power-series polynomials and loses accuracy beyond ~24 nodes per interval (on [0, 1] the
   moments Σ w x^k are off by 9e-9 with 24 nodes, 5e-5 with 32, 0.39 with 48), which is why its
   64-point results (32 per interval at η ≠ 1) go astray. Nodes here are Gauss-Jacobi based
@@ -644,7 +644,9 @@ def _benchmark(albedo, g, eta, thickness, theta_i) -> SlabBenchmark:
 
 #: slabs for the tracer's totals (docs/exact-totals.md, "Slab totals"): τ = σt·T from 0.1 to 32,
 #: η = 1, 1.3, 1.5, g from 0 to 0.9, θi = 0 and 45°, α from 0.5 to 0.99; every diffuse total R and T
-#: is >= 0.02, so an analog tracer reaches 0.1% on it with at most ~4e7 photons
+#: is >= 0.03, so an analog tracer reaches 0.1% on it with at most ~3e7 photons. All 14 by
+#: slab_benchmark_totals(): 0.2-0.7 s with one BLAS thread (OPENBLAS_NUM_THREADS=1), 3-9 s with
+#: OpenBLAS's threads on a loaded two-core machine
 SLAB_BENCHMARK_MEDIA = (
     _benchmark(0.9, 0.75, 1.0, 2.0, 0.0),  # van de Hulst's benchmark
     _benchmark(0.9, 0.0, 1.0, 0.1, 0.0),

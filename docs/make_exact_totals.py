@@ -1,14 +1,17 @@
 """Write docs/exact-totals.md: every built-in model's total against the exact half-space totals
-(plug-in models are not in the page).
+(plug-in models are not in the page), and the exact slab totals for the tracer.
 
 η = 1, g = 0: Chandrasekhar (bssrdf_ref.models.exact_halfspace). η = 1.3 and the Jensen et al.
-2001 materials: adding-doubling (bssrdf_ref.adding_doubling, needs iadpython). ``render()`` is the
-page; tests/test_exact_errors.py checks that the committed page equals it.
+2001 materials: adding-doubling (bssrdf_ref.adding_doubling, needs iadpython). Slabs: the totals
+of ``SLAB_BENCHMARK_MEDIA``; the section on how adding-doubling moves with its quadrature is a
+measurement written by benchmarks/bench_slab_quadrature.py, kept here as it stands in the page.
+``render()`` is the page; tests/test_exact_errors.py checks that the committed page equals it.
 """
 
 from pathlib import Path
 
 from bssrdf_ref import Medium
+from bssrdf_ref.adding_doubling import SLAB_BENCHMARK_MEDIA, slab_benchmark_totals
 from bssrdf_ref.exact_errors import compare_with_exact, compare_with_reference, markdown_error_matrix, markdown_table
 from bssrdf_ref.materials import CHANNELS, JENSEN_2001
 from bssrdf_ref.models import builtin_model_names
@@ -64,6 +67,49 @@ FINDINGS = """## What the tables beyond η = 1 show
 """
 
 
+SLABS = """# Slabs: exact totals for the tracer
+
+The slab -T < z < 0 of σt = 1 (so T is the optical thickness σt·T), beam of unit power at θi from
+outside, the same outside index on both faces: `bssrdf_ref.adding_doubling.SLAB_BENCHMARK_MEDIA`,
+evaluated by `slab_benchmark_totals()`. R and T are the diffuse totals (scattered at least once;
+adding-doubling, with the error estimate of `slab_totals`); the specular reflection and the
+unscattered light, through the bottom (unscat. T) or back through the top after reflecting at the
+bottom (unscat. R), every face reflection included, are closed forms; absorbed is the rest.
+"photons" is (1 − p)/(p · 10⁻⁶) for the smaller of R and T, the analog (binomial) count for a
+relative standard error of 0.1%; "collisions" is absorbed/(1 − α), the mean number of
+interactions of an analog photon. All 14 take 0.2-0.7 s with one BLAS thread, 3-9 s with
+OpenBLAS's two threads on this shared two-core machine under load (its threads slow these small
+matrix products 10-100 times; set `OPENBLAS_NUM_THREADS=1`).
+
+"""
+
+SLAB_BEGIN = "<!-- slab-quadrature: written by benchmarks/bench_slab_quadrature.py --write; kept as measured -->"
+SLAB_END = "<!-- /slab-quadrature -->"
+
+
+def slab_table() -> str:
+    """The totals of ``SLAB_BENCHMARK_MEDIA`` as a markdown table."""
+    totals = slab_benchmark_totals()
+    rows = ["| slab | α | g | η | σt·T | θi | specular | R | T | unscat. R | unscat. T | absorbed | photons "
+            "| collisions |", "|" + "---|" * 14]
+    for c in SLAB_BENCHMARK_MEDIA:
+        s = totals[c.name]
+        p = min(s.R, s.T)
+        rows.append(f"| {c.name} | {c.albedo:g} | {c.g:g} | {c.eta:g} | {c.thickness:g} | {c.theta_i:g} | "
+                    f"{s.specular:.6f} | {s.R:.6f} ± {s.R_error:.0e} | {s.T:.6f} ± {s.T_error:.0e} | "
+                    f"{s.unscattered_R:.6f} | {s.unscattered_T:.6f} | {s.absorbed:.6f} | "
+                    f"{(1 - p) / (p * 1e-6):.1e} | {s.absorbed / (1 - c.albedo):.1f} |")
+    return "\n".join(rows) + "\n"
+
+
+def measured_slab_section() -> str:
+    """The section benchmarks/bench_slab_quadrature.py wrote into the page ("" when absent)."""
+    page = PATH.read_text(encoding="utf-8") if PATH.exists() else ""
+    if SLAB_BEGIN not in page or SLAB_END not in page:
+        return ""
+    return page[page.index(SLAB_BEGIN):page.index(SLAB_END) + len(SLAB_END)] + "\n"
+
+
 def render() -> str:
     """The whole page, from the models and the exact references."""
     parts = [HEADER]
@@ -78,6 +124,10 @@ def render() -> str:
     parts.append("## Jensen et al. 2001 materials (g = 0, their η, θi = 0°): error against the exact total\n\n"
                  + markdown_error_matrix(cases) + "\n")
     parts.append(FINDINGS)
+    parts.append("\n" + SLABS + slab_table())
+    measured = measured_slab_section()
+    if measured:
+        parts.append("\n" + measured)
     return "".join(parts)
 
 
