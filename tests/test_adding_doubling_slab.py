@@ -176,8 +176,8 @@ def test_first_order_reference_is_the_classical_one_at_matched_index():
     (0.3, 1.0, 1.0, 30.0, 1.5), (0.5, 1.5, 1.0, 60.0, 0.8), (0.9, 1.3, 0.5, 0.0, None)])
 def test_first_order_is_the_exact_first_order_of_the_slab(iad, g, eta, tau, theta, eta_below):
     """As α -> 0, R = R1 + O(α²) and T = T1 + O(α²): (AD - X1)/α² is the same positive number at
-    α = 1e-2 and 1e-3 (measured to 0.2-1.0%; bound 4%), X1 the first order computed above. A first
-    order off by a relative 1e-5 moves the ratio at α = 1e-3 by several percent of itself. The first two
+    α = 1e-2 and 1e-3 (measured to 0.2-1.0%; bound 2.5%), X1 the first order computed above. A
+    first order off by a relative 1e-4 moves them apart by 7-40% (measured on three cases). The first two
     cases are the classical isotropic slab (η = 1, g = 0); the others check refraction, the faces'
     reflections, oblique incidence, g and a semi-infinite medium of another index below."""
     ratios = []
@@ -190,7 +190,7 @@ def test_first_order_is_the_exact_first_order_of_the_slab(iad, g, eta, tau, thet
         ratios.append(((s.R - r1) / a**2, (s.T - t1) / a**2))
     for k in (0, 1):
         assert ratios[0][k] > 0 and ratios[1][k] > 0
-        assert ratios[1][k] == pytest.approx(ratios[0][k], rel=0.04)
+        assert ratios[1][k] == pytest.approx(ratios[0][k], rel=0.025)
 
 
 # ---- limits and errors --------------------------------------------------------------------
@@ -351,6 +351,19 @@ def test_unconverged_quadrature_raises_or_flags(iad):
         slab_totals(m, 2.0, quadrature=(24, 32, 48), rtol=1e-9)
     s = slab_totals(m, 2.0, quadrature=(24, 32, 48), rtol=1e-9, strict=False)
     assert not s.converged and s.sizes == (24, 32, 48) and max(s.R_error / s.R, s.T_error / s.T) > 1e-9
+
+
+def test_a_broken_down_evaluation_is_never_silent(iad, monkeypatch):
+    """A non-finite UR1 or UT1 at any quadrature size raises, even where later sizes would agree."""
+    real = ad._slab_collimated
+
+    def nan_at_32(iad_, medium, b, mu0, eta_below, n, halvings):
+        ur, ut = real(iad_, medium, b, mu0, eta_below, n, halvings)
+        return ur, (math.nan if n == 32 else ut)
+
+    monkeypatch.setattr(ad, "_slab_collimated", nan_at_32)
+    with pytest.raises(ConvergenceError, match="broke down .* at 32 quadrature points"):
+        slab_totals(Medium(sigma_s=0.9, sigma_a=0.1, g=0.75), 2.0, strict=False)
 
 
 def test_missing_iadpython_names_the_extra(monkeypatch):
