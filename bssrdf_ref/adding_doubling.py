@@ -115,7 +115,7 @@ from scipy.special import roots_jacobi, roots_legendre
 from .fresnel import fresnel_reflectance, refracted_cos
 from .geometry import Slab
 from .medium import Medium
-from .validation import check_theta_i, require_positive
+from .validation import check_theta_i, require_finite, require_positive
 
 __all__ = ["QUADRATURE", "AddingDoublingTotal", "ConvergenceError", "quadrature_rule", "redistribution",
            "adding_doubling_total", "total_reflectance", "SlabTotals", "slab_totals", "slab_quadrature_rule",
@@ -417,10 +417,20 @@ def unscattered_slab(eta: float, optical_thickness: float, mu0: float, eta_below
     unscattered_T = (1 - R12) E (1 - r_b) / (1 - r_t r_b E²) and
     unscattered_R = (1 - R12) E² r_b (1 - r_t) / (1 - r_t r_b E²), with R12 = R12(μ0) the specular
     reflection. ``eta_below`` None: η.
+
+    >>> [round(x, 6) for x in unscattered_slab(1.5, 1.0, 1.0)]   # R12 = 0.04 = r_t = r_b, E = e^-1
+    [0.04, 0.00499, 0.339111]
     """
-    eta_b = eta if eta_below is None else eta_below
+    eta = require_positive("eta", eta, "n_medium / n_outside > 0")
+    eta_b = eta if eta_below is None else require_positive("eta_below", eta_below, "n_medium / n_below > 0")
+    if not (require_finite("optical_thickness", optical_thickness, ">= 0") >= 0.0):
+        raise ValueError(f"optical_thickness must be >= 0; got {optical_thickness}")
+    if not 0.0 < require_finite("mu0", mu0, "a cosine in (0, 1]") <= 1.0:
+        raise ValueError(f"mu0 must be a cosine in (0, 1]; got {mu0}")
     specular = float(fresnel_reflectance(mu0, eta))
     nu_t = float(refracted_cos(mu0, eta))
+    if nu_t == 0.0:  # totally reflected outside (η < 1): nothing enters
+        return specular, 0.0, 0.0
     r_t = float(fresnel_reflectance(nu_t, 1.0 / eta))
     r_b = float(fresnel_reflectance(nu_t, 1.0 / eta_b))
     e = math.exp(-optical_thickness / nu_t)
@@ -545,7 +555,8 @@ def slab_totals(medium: Medium, thickness: float, theta_i: float = 0.0, eta_belo
     quadrature, rtol, atol, strict
         As :func:`adding_doubling_total`: R and T are accepted at the first size where they and the
         two sizes before agree, and where that spread plus the starting-layer step (the change
-        when the first layer is twice as thick) is within ``max(atol, rtol * value)``.
+        when the first layer is twice as thick) is within ``max(atol, rtol * value)``. A
+        non-finite total at any size raises :class:`ConvergenceError`, whatever ``strict``.
 
     Returns
     -------
@@ -579,8 +590,8 @@ def slab_totals(medium: Medium, thickness: float, theta_i: float = 0.0, eta_belo
             eta_below = None
     mu0 = math.cos(math.radians(check_theta_i(theta_i)))
     sizes = sorted({int(n) for n in quadrature})
-    if not sizes or sizes[0] < 3 or len(sizes) < 3:
-        raise ValueError(f"quadrature must be a sequence of at least 3 sizes >= 3; got {quadrature!r}")
+    if len(sizes) < 3 or sizes[0] < 8:
+        raise ValueError(f"quadrature must be a sequence of at least 3 sizes >= 8; got {quadrature!r}")
     if not (rtol >= 0 and atol >= 0 and math.isfinite(rtol) and math.isfinite(atol)):
         raise ValueError(f"rtol and atol must be finite and >= 0; got {rtol}, {atol}")
     iad = _iadpython()
@@ -588,6 +599,9 @@ def slab_totals(medium: Medium, thickness: float, theta_i: float = 0.0, eta_belo
 
     def diffuse(n, halvings):
         ur, ut = _slab_collimated(iad, medium, b, mu0, eta_below, n, halvings)
+        if not (math.isfinite(ur) and math.isfinite(ut)):
+            raise ConvergenceError(f"adding-doubling broke down for {medium}, thickness {thickness:g}, theta_i="
+                                   f"{theta_i} at {n} quadrature points: UR1 = {ur}, UT1 = {ut}")
         return ur - specular - unscattered_r, ut - unscattered_t
 
     done, rs, ts = [], [], []

@@ -342,6 +342,13 @@ def test_bad_input_names_the_parameter(iad):
         slab_totals((1.0, 0.1), 1.0)
     with pytest.raises(ValueError, match="quadrature"):
         slab_totals(m, 1.0, quadrature=(24, 32))
+    with pytest.raises(ValueError, match="quadrature"):
+        slab_totals(m, 1.0, quadrature=(4, 24, 32))
+    for kwargs, name in ((dict(eta=0.0), "eta"), (dict(optical_thickness=-1.0), "optical_thickness"),
+                         (dict(mu0=0.0), "mu0"), (dict(mu0=math.nan), "mu0"), (dict(eta_below=-1.0), "eta_below")):
+        args = dict(eta=1.5, optical_thickness=1.0, mu0=1.0) | kwargs
+        with pytest.raises(ValueError, match=name):
+            unscattered_slab(**args)
 
 
 def test_unconverged_quadrature_raises_or_flags(iad):
