@@ -1,9 +1,15 @@
-"""Shared test set-up: two numba threads everywhere, and per-batch sums for paired statistics.
+"""Shared test set-up: two numba threads and one BLAS thread everywhere, and per-batch sums for
+paired statistics.
 
 Threads. The bit-identity tests compare 1 and 2 numba threads. numba's default thread count is
 the CPUs this process may use, so a 1-CPU runner would give 1; two threads on one CPU
 oversubscribe but run (numba starts the threads it is told to), so the count is set to 2 here,
 before numba is imported, when the environment asks for fewer (or the CPUs give fewer).
+
+BLAS. Adding-doubling (bssrdf_ref.adding_doubling) multiplies matrices of at most ~200 rows a few
+hundred times per total; OpenBLAS's threads make each product 10-100 times slower on a shared
+two-core machine (measured: the slab tests take 200 s instead of 25 s under a load of 5), so one
+BLAS thread is asked for, before numpy is imported, unless the environment says otherwise.
 
 Batch sums. :func:`montecarlo.simulate` keeps only each bin's mean and standard error. Two
 estimators scored in one run (next-event and analog tallies of the same photons) are
@@ -27,6 +33,9 @@ if "numba" not in sys.modules:
         _cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         if _have or _cpus < 2:
             os.environ["NUMBA_NUM_THREADS"] = "2"
+
+if "numpy" not in sys.modules:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
