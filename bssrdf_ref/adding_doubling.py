@@ -62,10 +62,10 @@ boundaries. What this module adds, and why:
   the phase function into the unscattered diagonal (attenuation (1 - α g^n)σt instead of σt);
   that light did scatter, and subtracting the exact unscattered series leaves it in R and T.
 * **Starting layer.** iadpython starts the doubling from the largest σt·T/2^k at or below the
-  smallest quadrature cosine. The diamond start's O(d²) error (in the unscattered beam up to ~1e-6
-  of it at 24-64 points) does not change between sizes whose smallest cosine gives the same k
-  (96, 112 and 128 points at η = 1.5 give the same totals), so the spread of successive sizes
-  cannot see it. The slab's first layer is that thickness halved ``START_HALVINGS`` = 3 times
+  smallest quadrature cosine. The diamond start's O(d²) error (in the unscattered beam up to 2e-6
+  of the incident power at 24 points, 1e-7 at 64) does not change between sizes whose smallest
+  cosine gives the same k (96, 112 and 128 points at η = 1.5 give the same totals), so the spread
+  of successive sizes cannot see it. The slab's first layer is that thickness halved ``START_HALVINGS`` = 3 times
   (64 times smaller error; diamond start always, so the half-space's 2e-4 limit on the smallest
   cosine does not apply), and the change against a first layer twice as thick is added to the
   error estimate, which is at least ``ROUND_OFF`` = 1e-10.
@@ -656,7 +656,7 @@ def _benchmark(albedo, g, eta, thickness, theta_i) -> SlabBenchmark:
     return SlabBenchmark(name, albedo, g, eta, thickness, theta_i)
 
 
-#: slabs for the tracer's totals (docs/exact-totals.md, "Slab totals"): τ = σt·T from 0.1 to 32,
+#: slabs for the tracer's totals (docs/exact-totals.md, "Slabs"): τ = σt·T from 0.1 to 32,
 #: η = 1, 1.3, 1.5, g from 0 to 0.9, θi = 0 and 45°, α from 0.5 to 0.99; every diffuse total R and T
 #: is >= 0.03, so an analog tracer reaches 0.1% on it with at most ~3e7 photons. All 14 by
 #: slab_benchmark_totals(): 0.2-0.7 s with one BLAS thread (OPENBLAS_NUM_THREADS=1), 3-9 s with
