@@ -304,7 +304,9 @@ def test_iadpython_own_quadrature_moves_as_the_docs_state(iad):
     """iadpython's own rule (``Sample.rt()``) on van de Hulst's slab: 16 points within 2e-5 of this
     module's totals, 32 points 2e-4 to 1e-3 off in T (its Radau weights lose accuracy), 128 points
     not a number or off by more than 1%; and it does not compute oblique incidence (``rt_matrices``
-    means to return an empty layer for ``nu_0 != 1`` and raises AttributeError in 0.5.3)."""
+    means to return an empty layer for ``nu_0 != 1`` and raises AttributeError in 0.5.3). An
+    iadpython that mends its rule fails here: measure again (benchmarks/bench_slab_quadrature.py
+    --write) and reword docs/exact-totals.md."""
     ref = slab_totals(Medium(sigma_s=0.9, sigma_a=0.1, g=0.75), 2.0)
     ref_t = ref.T + ref.unscattered_T
 
