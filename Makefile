@@ -10,9 +10,9 @@ STAMP  := $(VENV)/.installed-stamp
 # byte-compiles on one core (about half of its install time), compileall -j 0 on every core (the
 # dependencies and this project's packages: where PYTHONDONTWRITEBYTECODE is set, a package never
 # byte-compiled is compiled again from source by every command, ~80 ms a start); beside it, on
-# the other core, the tracer's kernels are compiled into numba's cache (~22 s on one core), so
-# that the first trace starts at once. A failed byte-compile only costs speed; a failed kernel
-# compile fails the install.
+# the other core, the tracer's kernels are compiled into numba's cache (its time: the docstring of
+# montecarlo/compiled.py), so that the first trace starts at once. A failed byte-compile only
+# costs speed; a failed kernel compile fails the install.
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e '.[test,dask]'

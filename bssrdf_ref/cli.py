@@ -320,12 +320,12 @@ def add_model_commands(subparsers) -> None:
     sp.add_argument("--x", metavar="START:STOP:N", help="points along x, both ends included (default -16:16:321)")
     sp.add_argument("--y", default=None, metavar="Y",
                     help="the y of every point (default 0), or START:STOP:N for one line of --x per y")
-    sp.add_argument("--format", choices=("csv", "json"), default="csv")
+    sp.add_argument("--format", choices=("csv", "json"), default="csv", help="output format")
     sp.add_argument("--output", metavar="FILE", help="write here instead of stdout")
     sp.set_defaults(func=_cmd_profile)
 
     sp = subparsers.add_parser("total", help="total diffuse reflectance of a model", epilog=_EXAMPLES["total"])
-    sp.add_argument("model", metavar="MODEL")
+    sp.add_argument("model", metavar="MODEL", help="a registered model name (see 'bssrdf-ref models')")
     add_medium_arguments(sp)
     sp.add_argument("--theta-i", type=float, default=0.0, metavar="DEG", help="incidence angle in [0, 90) degrees")
     sp.set_defaults(func=_cmd_total)

@@ -202,24 +202,31 @@ def _build_family(fam: str, ev, out_dir: Path) -> dict:
     try:
         if fam == "summary":
             summary_out = summary.write_tables(ev, _scenes_for("summary"), out_dir)
-            return {"section": index.summary_section(summary_out, out_dir), "figures": [], "summary": summary_out,
-                    "seconds": time.perf_counter() - t0}
+            section = index.summary_section(summary_out, out_dir)
+            section["facts"] = _advice_facts(ev, [r["scene"] for r in summary_out["scene_rows"]])
+            return {"section": section, "figures": [], "summary": summary_out, "seconds": time.perf_counter() - t0}
         figs = builders[fam](ev, out_dir)
-        extra = ""
+        extra, found = "", None
         if fam == "paper":
-            extra = _write_paper_claim(figs, out_dir)
+            found = {"claim": _write_paper_claim(figs, out_dir)}
+            extra = paper_profiles.KNOWN_REASONS
         elif fam == "render":
             extra = figs[-1].data.get("lead", "")
-        return {"section": index.figure_section(fam, FAMILIES[fam], figs, out_dir, lead=extra), "figures": figs,
-                "seconds": time.perf_counter() - t0}
+        elif fam == "ground-truth":
+            found = {"catalogue": _catalogue_facts(ev, figs[0].data["rows"])}
+        section = index.figure_section(fam, FAMILIES[fam], figs, out_dir, lead=extra)
+        if found is not None:
+            section["facts"] = found
+        return {"section": section, "figures": figs, "seconds": time.perf_counter() - t0}
     except Exception as exc:
         return {"failed": f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=6)}"}
 
 
-def _write_paper_claim(figs, out_dir: Path) -> str:
+def _write_paper_claim(figs, out_dir: Path) -> list[dict]:
     """Write ``paper-claim.md`` (the text beside the paper figure, all cases) and return the
-    paragraph over all panels."""
+    claim per panel as :func:`reports.verdicts.collect` keeps it (the index's opening table)."""
     from . import paper_profiles as pp
+    from .verdicts import claim_record
 
     findings = [f for fig in figs for f in pp.claim_findings(fig.data)]
     overall = pp.claim_overall(findings)
@@ -227,4 +234,24 @@ def _write_paper_claim(figs, out_dir: Path) -> str:
     (out_dir / "paper-claim.md").write_text("# Where the slides' claim holds\n\n" + overall + "\n\n"
                                             + "\n\n".join(per_case) + "\n\n" + pp.KNOWN_REASONS + "\n",
                                             encoding="utf-8")
-    return overall
+    return [claim_record(f) for f in findings]
+
+
+def _advice_facts(ev, names) -> dict:
+    """``advise``'s answer at 5% and the regime of each scene (the index's table per regime)."""
+    import profiles
+
+    from .verdicts import advice_record
+
+    return {"advice": {n: advice_record(ev, n) for n in names}, "regimes": {n: profiles.scene(n).regime for n in names},
+            "models": list(ev.models)}
+
+
+def _catalogue_facts(ev, rows) -> dict:
+    """The references' state (:func:`reports.facts.catalogue_state`) from the ground-truth rows;
+    the store's size when the references are the stored ones."""
+    from .facts import catalogue_state, store_size
+
+    refs = ev.refs
+    threads = {refs.get(r["scene"]).result.stats.get("threads") for r in rows}
+    return catalogue_state(rows, threads, None if refs.fresh else store_size(refs.data_dir))

@@ -24,7 +24,7 @@ __all__ = ["add_commands", "run_report", "run_advise"]
 _EXAMPLES = {
     "report": "examples:\n  bssrdf-ref report                       # all figures and tables into reports/out/\n"
               "  bssrdf-ref report --only paper          # one family (paper, accuracy-speed, stability, appearance, "
-              "summary)\n"
+              "summary, render, ground-truth)\n"
               "  bssrdf-ref report --models standard-dipole,my-dipole --out /tmp/mine   # a plug-in beside a built-in\n"
               "  bssrdf-ref report --fresh --photons 20000 --out /tmp/quick",
     "advise": "examples:\n  bssrdf-ref advise --scene jensen-marble-r-t0\n"

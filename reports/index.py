@@ -17,7 +17,7 @@ MANIFEST = "manifest.json"
 _ORDER = ("paper", "accuracy-speed", "stability", "appearance", "summary", "render", "ground-truth")
 
 _CSS = """
-body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1500px;color:#222;line-height:1.4}
+body{font-family:system-ui,sans-serif;margin:1.5em auto;padding:0 1em;max-width:1500px;color:#222;line-height:1.4}
 h1{font-size:1.5em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
 img{box-sizing:border-box}figure{margin:1.2em 0}figcaption{font-size:.9em;color:#444;max-width:1100px}
 .row{display:flex;gap:1.2em;align-items:flex-start}.row>a{flex:0 0 68%;min-width:0}
@@ -30,6 +30,13 @@ table.summary{border-collapse:collapse;font-size:12px}
 table.summary td,table.summary th{border:1px solid #ccc;padding:2px 5px;text-align:right}
 table.summary td:first-child{text-align:left}table.summary th{position:sticky;top:0;background:#f4f4f4}
 .files{font-size:.8em}
+nav ul{margin:.3em 0;padding-left:1.2em;columns:2;column-gap:2em}nav li{margin:.1em 0}
+.facts-row{display:flex;flex-wrap:wrap;gap:1em 2.5em;align-items:flex-start}.facts-row>div{flex:0 0 auto;max-width:100%}
+.facts-row h3{margin:.4em 0;font-size:1.05em}.facts-row p{width:0;min-width:100%;margin:.2em 0 .5em}
+table.facts{border-collapse:collapse;font-size:12px}
+table.facts td,table.facts th{border:1px solid #ccc;padding:2px 4px;text-align:left}
+table.facts th{background:#f4f4f4}table.facts td.yes{background:#e5f5e0}
+p.lead{max-width:1100px}
 """
 
 
@@ -56,7 +63,7 @@ def _section_html(sec: dict) -> str:
     e = html.escape
     H = [f"<h2 id='{e(sec['family'])}'>{e(sec['title'])}</h2>"]
     if sec.get("lead"):
-        H.append(f"<p><b>{e(sec['lead'])}</b></p>")
+        H.append(f"<p class='lead'>{e(sec['lead'])}</p>")
     for f in sec["figures"]:
         png = next((p for p in f["files"] if p.endswith(".png")), None)
         links = " · ".join(f"<a href='{e(p)}'>{e(p)}</a>" for p in f["files"])
@@ -74,6 +81,44 @@ def _section_html(sec: dict) -> str:
     if sec.get("html"):
         H.append(sec["html"])
     return "\n".join(H)
+
+
+def _findings_html(secs: dict) -> str:
+    """The page's opening: the verdicts the families found (:mod:`reports.facts`), each part from
+    the section that made it, or a line saying which family to build for it."""
+    from . import facts
+
+    e = html.escape
+
+    def found(fam):
+        return secs.get(fam, {}).get("facts")
+
+    def missing(fam):
+        return f"<p class='note'>Not in this report: build the {e(fam)} family (bssrdf-ref report --only {e(fam)}).</p>"
+
+    parts = []
+    claim = found("paper")
+    if claim is not None:
+        held, n = facts.claim_count(claim["claim"])
+        parts.append(f"<div><h3><a href='#paper'>The slides' claim</a> holds in {held} of {n} panels</h3>"
+                     f"<p class='files'>{e(facts.CLAIM_NOTE[:1].upper() + facts.CLAIM_NOTE[1:])}.</p>"
+                     + facts.html_table(facts.claim_rows(claim["claim"]), mark_yes=True) + "</div>")
+    else:
+        parts.append("<div><h3>The slides' claim</h3>" + missing("paper") + "</div>")
+    cat = found("ground-truth")
+    parts.append("<div><h3><a href='#ground-truth'>The references</a></h3>"
+                 + (facts.html_table(facts.catalogue_lines(cat["catalogue"]), head=False) if cat else
+                    missing("ground-truth")) + "</div>")
+    adv = found("summary")
+    if adv is not None:
+        parts.append(f"<div><h3><a href='#summary'>Per regime</a>: the lowest RMS error of the {len(adv['models'])} "
+                     "models, and the cheapest within 5%</h3>"
+                     + facts.html_table(facts.regime_rows(adv["advice"], adv["regimes"]))
+                     + f"<p class='files'>{e(facts.labels_note(adv['models']))}</p></div>")
+    else:
+        parts.append("<div><h3>Per regime</h3>" + missing("summary") + "</div>")
+    return ("<section id='findings'><h2>What the report finds</h2><div class='facts-row'>" + "".join(parts)
+            + "</div></section>")
 
 
 def _files_exist(sec: dict, out_dir: Path) -> bool:
@@ -107,7 +152,8 @@ def write_index(out_dir, sections: dict, data_dir: str = "", fresh: bool = False
          + (f" in {seconds:.0f} s" if seconds is not None else "")
          + (" from <b>fresh, small-budget traces</b>" if fresh else f" from the stored references in {e(data_dir)}")
          + ".</p>",
-         "<p>" + " · ".join(f"<a href='#{e(s['family'])}'>{e(s['title'])}</a>" for s in ordered) + "</p>"]
+         "<nav><ul>" + "".join(f"<li><a href='#{e(s['family'])}'>{e(s['title'])}</a></li>" for s in ordered)
+         + "</ul></nav>", _findings_html(secs)]
     for fam, msg in (failed or {}).items():
         H.append(f"<p class='note'><b>The {e(fam)} family failed in this run</b>; its previous output, if any, is "
                  f"shown below.</p><pre class='note'>{e(msg)}</pre>")

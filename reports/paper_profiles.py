@@ -271,9 +271,9 @@ KNOWN_REASONS = (
     "are symmetric in x and only scale with T12(θi), so they cannot follow the forward shift of "
     "the light at oblique incidence (see their error rows: one sign on each side); the directional "
     "dipole follows it, so its advantage, where it has one, is at oblique light and on the forward side "
-    "(compare its forward and backward RMS above). (4) Normalization of the fits: Burley's profile "
-    "carries the exact index-matched plane albedo at normal incidence, so its total is exact at η = 1, "
-    "θi = 0 and too high at η = 1.3, where it ignores internal reflection. (5) Parameters: public "
+    "(compare its forward and backward RMS in the text beside each figure). (4) Normalization of the fits: "
+    "Burley's profile carries the exact index-matched plane albedo at normal incidence, so its total is "
+    "exact at η = 1, θi = 0 and too high at η = 1.3, where it ignores internal reflection. (5) Parameters: public "
     "re-creations of the slide use σs = 1, σa = 0.01, η = 1 (α' ≈ 0.99), the regime where diffusion "
     "is at its best; the slide's text does not say at which angle its curves were taken."
 )
@@ -314,5 +314,7 @@ def claim_overall(all_findings: list[dict]) -> str:
 
 
 def claim_html(findings: list[dict]) -> str:
-    paras = claim_text(findings)
+    """The text beside a figure: :func:`claim_text` without the paragraph on reasons, which the
+    page shows once, at the head of the paper section."""
+    paras = claim_text(findings)[:-1]
     return "".join(f"<p>{html.escape(p)}</p>" for p in paras)

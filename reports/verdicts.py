@@ -19,8 +19,8 @@ import numpy as np
 from . import ground_truth, paper_profiles, stability_maps
 from .summary import advise
 
-__all__ = ["BOUNDS", "collect", "save", "load", "claim_changes", "cell_changes", "advice_changes",
-           "curve_agreement", "precision_summary", "changes_markdown"]
+__all__ = ["BOUNDS", "collect", "claim_record", "advice_record", "save", "load", "claim_changes", "cell_changes",
+           "advice_changes", "curve_agreement", "precision_summary", "changes_markdown"]
 
 BOUNDS = (0.05, 0.2, 1.0)  # the stability maps' colour bounds
 
@@ -38,10 +38,7 @@ def collect(ev, names) -> dict:
         for n in stability_maps.map_scenes():
             c = ev.comparison(m, n)
             cells[f"{m} | {n}"] = None if c is None else _finite(c.rms_rel_error)
-    answers = {}
-    for n in names:
-        a = advise(ev, n)
-        answers[n] = {"model": a.model, "best": a.best, "best_rms": _finite(a.best_rms)}
+    answers = {n: advice_record(ev, n) for n in names}
     precision, curves = {}, {}
     for n in names:
         ref = ev.refs.get(n)
@@ -50,10 +47,20 @@ def collect(ev, names) -> dict:
         x, rd, err = ref.profile()
         curves[n] = {"regime": ref.scene.regime, "x": x.tolist(), "rd": rd.tolist(), "err": err.tolist(),
                      "flagged": ref.heavy_tail().tolist(), "total": ref.total, "total_err": ref.total_stderr}
-    return {"claim": [{"scene": f["scene"], "holds": bool(f["holds"]), "dd_rms": _finite(f["dd_rms"]),
-                       "best_diffusion": f["best_diffusion"], "best_diffusion_rms": _finite(f["best_diffusion_rms"])}
-                      for f in claim],
-            "cells": cells, "advice": answers, "precision": precision, "curves": curves}
+    return {"claim": [claim_record(f) for f in claim], "cells": cells, "advice": answers, "precision": precision,
+            "curves": curves}
+
+
+def claim_record(f: dict) -> dict:
+    """What a verdict set keeps of one panel's finding (:func:`reports.paper_profiles.claim_findings`)."""
+    return {"scene": f["scene"], "holds": bool(f["holds"]), "dd_rms": _finite(f["dd_rms"]),
+            "best_diffusion": f["best_diffusion"], "best_diffusion_rms": _finite(f["best_diffusion_rms"])}
+
+
+def advice_record(ev, name: str) -> dict:
+    """What a verdict set keeps of ``advise``'s answer on one scene at its default 5% tolerance."""
+    a = advise(ev, name)
+    return {"model": a.model, "best": a.best, "best_rms": _finite(a.best_rms)}
 
 
 def save(verdicts: dict, path) -> None:

@@ -149,13 +149,13 @@ def test_an_installed_plugin_in_a_fresh_interpreter(copy_dipole):
     np.testing.assert_array_equal(_column(out.stdout, 2), want)
 
 
-def test_the_readme_example_is_a_working_plugin(site, capsys):
-    """The README's plug-in example, installed: its closed-form total is its plane integral."""
+def test_the_documented_example_is_a_working_plugin(site, capsys):
+    """The plug-in example of docs/validate.md, installed: its closed-form total is its plane integral."""
     from pathlib import Path
 
     from bssrdf_ref.integrate import plane_integral
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "validate.md").read_text(encoding="utf-8")
     code = readme.split("<!-- plug-in example -->", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
     install(site, "readme-toy", {"readme_toy": code}, {"toy": "readme_toy:Toy"})
     toy, medium = get_model("toy"), Medium(1.0, 0.05, eta=1.3)

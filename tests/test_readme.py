@@ -1,12 +1,15 @@
-"""Every example output in the README is one the code prints today (issue 17, item 7).
+"""Every example output in the README is one the code prints today (issue 17, item 7; issue 29).
 
-The block after "Examples:" in the README's CLI section is read as a session: ``$ bssrdf-ref
-...`` lines are run through :func:`bssrdf_ref.cli.main` in a fresh directory, in order, and the
-lines under each are what it must print. ``...`` alone stands for any lines, ``...`` inside a
-line for any text (timings, Monte Carlo figures that depend on the machine's arithmetic); every
-other number is compared at a relative tolerance of 1e-6, never as text to the last digit. The
-commands that trace are slow (the target run takes its 120 s time limit), so the whole session
-is a slow test; the others run in the default suite.
+The README's command-line quick start (the block after ``<!-- cli quick start``) is read as a
+session: ``$ bssrdf-ref ...`` lines are run through :func:`bssrdf_ref.cli.main` in a fresh
+directory, in order, and the lines under each are what it must print. ``...`` alone stands for
+any lines, ``...`` inside a line for any text (timings, Monte Carlo figures that depend on the
+machine's arithmetic); every other number is compared at a relative tolerance of 1e-6, never as
+text to the last digit. The commands that trace are slow (the target run takes tens of seconds),
+so the whole session is a slow test; the others run in the default suite.
+
+The Python quick start (the block after ``<!-- python quick start``) is run as it stands, and
+what it prints is held to the block after it the same way.
 """
 
 import math
@@ -22,10 +25,25 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 
-def session() -> list[tuple[list[str], list[str]]]:
-    """(argv, expected lines) of each command of the README's example session."""
+def _block_after(marker: str, fence: str = "```") -> str:
+    """The fenced block that follows the README's ``<!-- MARKER`` comment."""
     text = README.read_text(encoding="utf-8")
-    block = text.split("Examples:\n\n```\n", 1)[1].split("\n```", 1)[0]
+    after = text.split(f"<!-- {marker}", 1)[1].split("-->\n", 1)[1]
+    assert after.startswith(fence + "\n"), f"the README's {marker} is not followed by a {fence} block"
+    return after[len(fence) + 1:].split("\n```", 1)[0]
+
+
+def python_quick_start() -> tuple[str, list[str]]:
+    """(code, the lines it prints) of the README's Python quick start."""
+    code = _block_after("python quick start", "```python")
+    text = README.read_text(encoding="utf-8").split("<!-- python quick start", 1)[1]
+    printed = text.split("```python\n", 1)[1].split("\n```", 1)[1].split("```\n", 1)[1].split("\n```", 1)[0]
+    return code, printed.splitlines()
+
+
+def session() -> list[tuple[list[str], list[str]]]:
+    """(argv, expected lines) of each command of the README's command-line quick start."""
+    block = _block_after("cli quick start")
     out = []
     for line in block.splitlines():
         if line.startswith("$ bssrdf-ref "):
@@ -93,6 +111,16 @@ def test_the_examples_that_do_not_trace(tmp_path, monkeypatch, capsys):
     for argv, expected in session():
         if not _traces(argv):
             _check(argv, expected, capsys)
+
+
+def test_the_python_quick_start(tmp_path, monkeypatch, capsys):
+    """Five lines, run as they stand; they print what the README shows."""
+    code, expected = python_quick_start()
+    assert len(code.splitlines()) == 5 and expected
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md (python quick start)", "exec"), {})
+    got = capsys.readouterr().out.splitlines()
+    assert _lines_match(expected, got), "expected:\n" + "\n".join(expected) + "\nprinted:\n" + "\n".join(got)
 
 
 @pytest.mark.slow

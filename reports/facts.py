@@ -1,0 +1,357 @@
+"""What the report finds, as the few figures a reader looks for first, and the generated blocks of
+the README and the docs pages that state them.
+
+Three parts, each made from plain data by one function, so that the report page's opening table
+(:func:`reports.index.write_index`) and the README say the same thing:
+
+- :func:`claim_rows`: the slides' claim per paper panel (:func:`reports.paper_profiles.claim_findings`);
+- :func:`regime_rows`: per regime, which model has the lowest RMS relative error on how many of its
+  scenes, and which is the cheapest within 5% (:func:`reports.summary.advise`);
+- :func:`catalogue_state`: the stored references against their targets (the manifests' records,
+  :func:`reports.ground_truth.precision_row`), the tracing time, the slowest scene, the store's size.
+
+:func:`collect` makes all three from the stored references (:func:`reports.verdicts.collect`, with
+the report's model-evaluation cache). A generated block sits in a Markdown page between
+``<!-- facts:NAME -->`` and ``<!-- /facts:NAME -->``; ``python -m reports.facts`` rewrites every
+block of the README and ``docs/*.md`` from the data, ``--check`` lists the stale ones. Besides
+:data:`BLOCKS` ``findings`` (the three parts) and ``catalogue`` (the references' state alone),
+``targets`` is the precision-target table of the catalogue (``profiles/scenes.toml``), which
+needs no data.
+
+Examples
+--------
+>>> claim_rows([{"scene": "paper-sa0p1-t45-eta1", "holds": True, "dd_rms": 0.49,
+...              "best_diffusion": "quantized-diffusion", "best_diffusion_rms": 0.81}])[1][1]
+'yes: 49.0% vs 81.0% (QD)'
+"""
+
+from __future__ import annotations
+
+import argparse
+import html
+import re
+import sys
+import warnings
+from collections import Counter
+from pathlib import Path
+
+import profiles
+
+from .common import OUT_DIR, short_label
+
+__all__ = ["BLOCKS", "ROOT", "claim_rows", "regime_rows", "catalogue_state", "catalogue_lines", "store_size",
+           "targets_rows", "collect", "render_block", "blocks_in", "rewrite", "stale_blocks", "pages", "main",
+           "markdown_table", "html_table", "claim_count", "labels_note", "CLAIM_NOTE"]
+
+ROOT = Path(__file__).resolve().parents[1]
+BLOCKS = ("findings", "catalogue", "targets")
+_MARK = re.compile(r"(<!-- facts:(?P<name>[a-z-]+) -->\n)(?P<body>.*?)(<!-- /facts:(?P=name) -->)", re.S)
+_SIGMA_A_TAG = {"0p01": "0.01", "0p1": "0.1", "1": "1"}
+
+
+def _pct(v) -> str:
+    return "n/a" if v is None else f"{100 * v:.1f}%"
+
+
+# ---- the three parts --------------------------------------------------------------------------
+def claim_count(claim: list[dict]) -> tuple[int, int]:
+    """(panels where the claim holds, panels with a finding)."""
+    return sum(bool(f["holds"]) for f in claim), len(claim)
+
+
+def claim_rows(claim: list[dict]) -> list[list[str]]:
+    """The claim as a grid: a header row (σa of each column), then one row per (θi, η) of the
+    paper's figures; a cell says whether the claim holds there, the directional dipole's RMS
+    relative error and the best diffusion model's ("no finding" where the panel has none)."""
+    from .paper_profiles import CASES, SIGMA_A, panel_scene
+
+    by = {f["scene"]: f for f in claim}
+    rows = [["θi, η"] + [f"σa = {sa:g}" for _, sa in SIGMA_A]]
+    for theta, eta_tag, eta in CASES:
+        row = [f"{theta}°, {eta:g}"]
+        for tag, _ in SIGMA_A:
+            f = by.get(panel_scene(tag, theta, eta_tag))
+            if f is None:
+                row.append("no finding")
+                continue
+            bd = short_label(f["best_diffusion"]) if f["best_diffusion"] else "n/a"
+            row.append(f"{'yes' if f['holds'] else 'no'}: {_pct(f['dd_rms'])} vs {_pct(f['best_diffusion_rms'])} "
+                       f"({bd})")
+        rows.append(row)
+    return rows
+
+
+def _counts(c: Counter, none: str = "none") -> str:
+    return ", ".join(f"{none if m is None else short_label(m)} in {k}"
+                     for m, k in sorted(c.items(), key=lambda mk: (-mk[1], mk[0] or "")))
+
+
+def regime_rows(advice: dict, regimes: dict) -> list[list[str]]:
+    """Per regime (in the catalogue's order): its scenes, the models with the lowest RMS relative
+    error and on how many scenes, and the cheapest model within 5% and on how many. ``advice``:
+    scene -> {"model", "best"} (:func:`reports.verdicts.collect`); ``regimes``: scene -> regime."""
+    rows = [["regime", "scenes", "lowest RMS error", "cheapest within 5%"]]
+    order = list(dict.fromkeys(regimes[n] for n in advice))
+    for r in order:
+        names = [n for n in advice if regimes[n] == r]
+        best = Counter(advice[n]["best"] for n in names)
+        cheap = Counter(advice[n]["model"] for n in names)
+        rows.append([r, str(len(names)), _counts(best, "no result"), _counts(cheap)])
+    return rows
+
+
+def store_size(data_dir) -> int:
+    """Bytes of the files in the store (the references, their manifests, the disk images)."""
+    return sum(p.stat().st_size for p in Path(data_dir).iterdir() if p.is_file())
+
+
+def catalogue_state(rows: list[dict], threads=(), store_bytes: int | None = None) -> dict:
+    """The references' state from their precision rows (:func:`reports.ground_truth.precision_row`):
+    scenes, targets met, below target in bins / total / flags, stopped by the time limit, flagged
+    and counted bins, the paper panels' bins met, minutes of tracing, the slowest scene (name,
+    seconds, time limit), the threads the runs used and the store's size in bytes."""
+    targeted = [r for r in rows if r["target"] is not None]
+    paper = [r for r in targeted if r["scene"].startswith("paper-")]
+    slow = max(rows, key=lambda r: r["runtime_s"], default=None)
+    return {"scenes": len(rows), "targeted": len(targeted), "met": sum(bool(r["met"]) for r in targeted),
+            "below_bins": sum("bins" in (r["below"] or "") for r in targeted),
+            "below_total": sum("total" in (r["below"] or "") for r in targeted),
+            "below_flags": sum("flags" in (r["below"] or "") for r in targeted),
+            "time_limit": sum(r["stopped_by"] == "time_limit" for r in targeted),
+            "flagged": sum(r["bins_flagged"] or 0 for r in targeted),
+            "counted": sum(r["bins_counted"] or 0 for r in targeted),
+            "paper_met": sum(r["bins_met"] or 0 for r in paper),
+            "paper_counted": sum(r["bins_counted"] or 0 for r in paper),
+            "minutes": sum(r["runtime_s"] for r in rows if r["runtime_s"] == r["runtime_s"]) / 60,
+            "slowest": None if slow is None else [slow["scene"], slow["runtime_s"], _time_limit(slow["scene"])],
+            "threads": sorted(set(threads)), "store_bytes": store_bytes}
+
+
+def _time_limit(name: str):
+    try:
+        return profiles.scene(name).time_limit
+    except ValueError:
+        return None
+
+
+def catalogue_lines(c: dict) -> list[list[str]]:
+    """The catalogue's state as (what, figure) rows."""
+    if not c["scenes"]:
+        return [["references", "none"]]
+    rows = [["references", f"{c['scenes']}"]]
+    if c["targeted"]:
+        below = [f"{c[k]} in their {w}" for k, w in (("below_bins", "bins"), ("below_total", "total"),
+                                                      ("below_flags", "flags")) if c[k]]
+        rows += [["meet their whole target", f"{c['met']} of {c['targeted']}" + (f" (below: {', '.join(below)})"
+                                                                                 if below else "")],
+                 ["stopped by their time limit", f"{c['time_limit']}"],
+                 ["counted bins flagged heavy-tailed", f"{c['flagged']:,} of {c['counted']:,} "
+                                                       f"({c['flagged'] / max(c['counted'], 1):.1%})"]]
+        if c["paper_counted"]:
+            rows.append(["paper panels' bins within their target", f"{c['paper_met']:,} of {c['paper_counted']:,}"])
+    if c["targeted"] < c["scenes"]:
+        rows.append(["traced to a fixed photon budget", f"{c['scenes'] - c['targeted']}"])
+    threads = ", ".join(str(t) for t in c["threads"] if t)
+    rows.append(["tracing time, all references", f"{c['minutes']:.1f} min" + (f" on {threads} threads" if threads
+                                                                              else "")])
+    if c["slowest"]:
+        name, s, limit = c["slowest"]
+        rows.append(["the slowest", f"{name}, {s:.1f} s" + (f" of its {limit:g} s limit" if limit else "")])
+    if c["store_bytes"] is not None:
+        rows.append(["the store, profiles/data", f"{c['store_bytes'] / 1e6:.1f} MB"])
+    return rows
+
+
+# ---- the catalogue's targets (no data needed) ---------------------------------------------------
+_FAMILY = {"paper": "the paper's panels", "jensen": "Jensen et al. 2001 materials",
+           "narasimhan": "Narasimhan et al. 2006 materials", "stress": "the stress set", "map": "the stability maps"}
+
+
+def _values(vals, fmt="{:g}") -> str:
+    vs = sorted(set(vals))
+    return "{" + ", ".join(fmt.format(v) for v in vs) + "}" if len(vs) > 1 else fmt.format(vs[0])
+
+
+def _target_text(sc) -> str:
+    t = dict(sc.target_spec)
+    if not t:
+        return f"{sc.photons:,} photons"
+    unit = "" if sc.units == "length" else " mfp"
+    share = "every bin" if t.get("fraction", 1.0) == 1.0 else f"{t['fraction']:.0%} of the bins"
+    lo, hi = t.get("x_min", 0.0), t.get("x_max", sc.x_max)
+    where = f"|x| in [{lo:g}, {hi:g}]{unit}" if lo else f"|x| <= {hi:g}{unit}"
+    s = f"{t['error']:.0%} in {share} with {where}"
+    if sc.total_error is not None:
+        s += f"; total {sc.total_error:.1%}"
+    if sc.max_flagged is not None:
+        s += f"; at most {sc.max_flagged:.0%} flagged"
+    return s
+
+
+def targets_rows() -> list[list[str]]:
+    """Per scene family of the catalogue (the name's first word): what it holds, how many scenes,
+    the precision targets and the time limits (with their counts where they differ)."""
+    rows = [["scenes", "count", "what", "target (bins with Rd >= 1e-8)", "time limit"]]
+    fams: dict = {}
+    for sc in profiles.scenes().values():
+        fams.setdefault(sc.name.split("-")[0], []).append(sc)
+    for fam, scs in fams.items():
+        if any(s.material for s in scs):
+            what = "materials " + ", ".join(dict.fromkeys(s.material for s in scs))
+        else:
+            what = (f"σa = {_values(s.medium.sigma_a for s in scs)}" if fam == "paper"
+                    else f"α' = {_values((round(s.medium.albedo_reduced, 3) for s in scs))}")
+        what += (f"; θi = {_values(s.theta_i for s in scs)}; η = {_values(s.medium.eta for s in scs)}"
+                 f"; g = {_values(s.medium.g for s in scs)}")
+        targets = Counter(_target_text(s) for s in scs)
+        limits = Counter(s.time_limit for s in scs)
+        lim = "; ".join(f"{'none' if v is None else f'{v:g} s'}" + (f" ({k})" if len(limits) > 1 else "")
+                        for v, k in sorted(limits.items(), key=lambda vk: -vk[1]))
+        tgt = "; or ".join(t + (f" ({k})" if len(targets) > 1 else "") for t, k in targets.most_common())
+        rows.append([f"`{fam}-*` ({_FAMILY.get(fam, fam)})", str(len(scs)), what, tgt, lim])
+    return rows
+
+
+# ---- rendering -----------------------------------------------------------------------------------
+def markdown_table(rows: list[list[str]]) -> str:
+    def cell(s):
+        return str(s).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(cell(c) for c in rows[0]) + " |", "|" + "---|" * len(rows[0])]
+    lines += ["| " + " | ".join(cell(c) for c in r) + " |" for r in rows[1:]]
+    return "\n".join(lines)
+
+
+def html_table(rows: list[list[str]], cls: str = "facts", mark_yes: bool = False, head: bool = True) -> str:
+    """An HTML table of ``rows`` (the first the header, unless ``head`` is False); ``mark_yes``
+    gives the cells that start with "yes" the class ``yes``."""
+    e = html.escape
+
+    def td(c):
+        yes = mark_yes and str(c).startswith("yes")
+        return f"<td class='yes'>{e(c)}</td>" if yes else f"<td>{e(c)}</td>"
+
+    top = "<thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in rows[0]) + "</tr></thead>" if head else ""
+    body = "".join("<tr>" + "".join(td(c) for c in r) + "</tr>" for r in (rows[1:] if head else rows))
+    return f"<table class='{cls}'>{top}<tbody>{body}</tbody></table>"
+
+
+def labels_note(models) -> str:
+    """What the short labels of the tables stand for: ``QD: quantized diffusion; ...``."""
+    from bssrdf_ref.models import get_model
+
+    shown = [(short_label(m), get_model(m).name.replace("-", " ")) for m in models]
+    return "; ".join(f"{s}: {n}" for s, n in shown if s.lower() != n.lower()) + "."
+
+
+CLAIM_NOTE = ("the directional dipole closer to the path-traced reference than the standard dipole, the better "
+              "dipole and quantized diffusion, by RMS relative error over the compared bins; a cell gives the "
+              "directional dipole's RMS error against the best diffusion model's")
+
+
+def render_block(name: str, facts: dict | None) -> str:
+    """The Markdown body of the generated block ``name`` (:data:`BLOCKS`) from :func:`collect`'s facts."""
+    if name == "targets":
+        return markdown_table(targets_rows()) + "\n"
+    if facts is None:
+        raise ValueError(f"block {name!r} needs the facts of the stored data (reports.facts.collect)")
+    if name == "catalogue":
+        return _catalogue_list(facts["catalogue"])
+    if name == "findings":
+        held, n = claim_count(facts["claim"])
+        return "\n".join([
+            f"**The slides' claim holds in {held} of the {n} paper panels** ({CLAIM_NOTE}):", "",
+            markdown_table(claim_rows(facts["claim"])), "",
+            f"**Per regime**, the model with the lowest RMS relative error (of the {len(facts['models'])} the report "
+            "compares) and the cheapest within 5% (`bssrdf-ref advise`), on how many of the regime's scenes:", "",
+            markdown_table(regime_rows(facts["advice"], facts["regimes"])), "",
+            labels_note(facts["models"]), "",
+            "**The stored references**:", "", _catalogue_list(facts["catalogue"])])
+    raise ValueError(f"unknown generated block {name!r}; the blocks are {', '.join(BLOCKS)}")
+
+
+def _catalogue_list(c: dict) -> str:
+    return "".join(f"- {what}: {figure}\n" for what, figure in catalogue_lines(c))
+
+
+# ---- the facts of the stored data ------------------------------------------------------------------
+def collect(data_dir=None, cache_dir=OUT_DIR / ".cache", workers: int | None = None) -> dict:
+    """The three parts from the stored references in ``data_dir`` (default ``profiles/data``):
+    ``{"claim", "advice", "regimes", "models", "catalogue"}``. The models are evaluated as the
+    report evaluates them (the paper panels on its fine grid too), through the evaluation cache in
+    ``cache_dir`` (the report's, ``reports/out/.cache``, by default; None: no cache), so that after
+    ``make reports`` this reads the report's evaluations and before it leaves them for the report."""
+    from . import ground_truth, paper_profiles, verdicts
+    from .common import Evaluator, ReferenceSet
+
+    refs = ReferenceSet(profiles.DATA_DIR if data_dir is None else data_dir, progress=False, log=lambda *a: None)
+    ev = Evaluator(refs, cache_dir=cache_dir, workers=workers)
+    paper_profiles.register(ev)  # as the report does: the paper panels' evaluations carry its fine grid
+    names = refs.available(profiles.scene_names())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        v = verdicts.collect(ev, names)
+    if cache_dir is not None:
+        ev.save_cache()
+    rows = [ground_truth.precision_row(refs.get(n)) for n in names]
+    threads = {refs.get(n).result.stats.get("threads") for n in names}
+    return {"claim": v["claim"], "advice": {n: v["advice"][n] for n in names},
+            "regimes": {n: profiles.scene(n).regime for n in names}, "models": list(ev.models),
+            "catalogue": catalogue_state(rows, threads, store_size(refs.data_dir))}
+
+
+# ---- the pages ------------------------------------------------------------------------------------
+def pages(root: Path = ROOT) -> list[Path]:
+    """The Markdown pages that may hold generated blocks: the README and ``docs/*.md``."""
+    return [root / "README.md"] + sorted((root / "docs").glob("*.md"))
+
+
+def blocks_in(text: str) -> dict[str, str]:
+    """{name: body} of the generated blocks in ``text``."""
+    return {m["name"]: m["body"] for m in _MARK.finditer(text)}
+
+
+def rewrite(text: str, facts: dict | None) -> str:
+    """``text`` with every generated block's body made again from ``facts``."""
+    return _MARK.sub(lambda m: m.group(1) + render_block(m["name"], facts) + m.group(4), text)
+
+
+def stale_blocks(facts: dict | None, root: Path = ROOT) -> list[str]:
+    """``page: block: what differs`` for every generated block whose text is not what the data
+    give now: the words exactly, each number within one unit of its last printed digit
+    (:func:`bssrdf_ref.numtext.text_differences`: round-off on another machine passes)."""
+    from bssrdf_ref.numtext import text_differences
+
+    out = []
+    for page in pages(root):
+        for name, body in blocks_in(page.read_text(encoding="utf-8")).items():
+            diffs = text_differences(render_block(name, facts), body)
+            out += [f"{page.relative_to(root)}: block {name}: {d}" for d in diffs]
+    return out
+
+
+def _needs_facts(root: Path) -> bool:
+    return any(set(blocks_in(p.read_text(encoding="utf-8"))) - {"targets"} for p in pages(root))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m reports.facts", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--check", action="store_true", help="rewrite nothing; list the stale blocks, exit 1 if any")
+    ap.add_argument("--data", metavar="DIR", help="the stored references (default profiles/data)")
+    args = ap.parse_args(argv)
+    facts = collect(args.data) if _needs_facts(ROOT) else None
+    if args.check:
+        stale = stale_blocks(facts)
+        print("\n".join(stale) if stale else "every generated block is current")
+        return 1 if stale else 0
+    for page in pages(ROOT):
+        text = page.read_text(encoding="utf-8")
+        new = rewrite(text, facts)
+        if new != text:
+            page.write_text(new, encoding="utf-8")
+            print(f"rewrote {page.relative_to(ROOT)}: {', '.join(blocks_in(text))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
