@@ -57,3 +57,30 @@ def test_a_failing_family_is_reported_and_the_others_are_built(tiny_report, tiny
     assert list(res["failed"]) == ["stability"] and "boom" in res["failed"]["stability"]
     html = (tmp_path / "index.html").read_text()
     assert "The stability family failed" in html and "summary.md" in html
+
+
+def test_the_page_opens_with_what_the_report_found(tiny_report, figures):
+    """Before the first section: the claim per panel (from the paper figures' findings), the
+    references' state and the table per regime, each linking to its section; the reasons the
+    models err are written once, not beside every figure."""
+    from reports import facts
+    from reports import paper_profiles as pp
+
+    html = (tiny_report["out_dir"] / "index.html").read_text()
+    opening = html.split("<section id='findings'>", 1)[1].split("</section>", 1)[0]
+    assert html.index("<section id='findings'>") < html.index("<h2 id='paper'>")
+    for anchor in ("#paper", "#ground-truth", "#summary"):
+        assert f"href='{anchor}'" in opening
+    names = [pp.figure_name(t, e) for t, e, _ in pp.CASES]
+    findings = [f for name in names for f in pp.claim_findings(figures[name].data)]
+    held = sum(f["holds"] for f in findings)
+    assert f"holds in {held} of {len(findings)} panels" in opening
+    for f in findings:
+        assert f"{100 * f['dd_rms']:.1f}% vs {100 * f['best_diffusion_rms']:.1f}%" in opening
+    assert opening.count("<td>no finding</td>") == 3 * len(pp.CASES) - len(findings)
+    rows = tiny_report["summary"]["scene_rows"]
+    assert f"<td>{rows[0]['regime']}</td>" in opening
+    assert "meet their whole target" not in opening  # fresh fixed-budget traces have no target
+    assert "traced to a fixed photon budget" in opening
+    assert html.count(pp.KNOWN_REASONS[:60]) == 1
+    assert facts.CLAIM_NOTE[1:40] in opening
