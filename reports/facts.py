@@ -21,8 +21,8 @@ needs no data.
 Examples
 --------
 >>> claim_rows([{"scene": "paper-sa0p1-t45-eta1", "holds": True, "dd_rms": 0.49,
-...              "best_diffusion": "quantized-diffusion", "best_diffusion_rms": 0.81}])[1][1]
-'yes: 49.0% vs 81.0% (QD)'
+...              "best_diffusion": "quantized-diffusion", "best_diffusion_rms": 0.81}])[2]
+['45°, 1', 'no finding', 'yes: 49.0% vs 81.0% (QD)', 'no finding']
 """
 
 from __future__ import annotations
@@ -46,7 +46,6 @@ __all__ = ["BLOCKS", "ROOT", "claim_rows", "regime_rows", "catalogue_state", "ca
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKS = ("findings", "catalogue", "targets")
 _MARK = re.compile(r"(<!-- facts:(?P<name>[a-z-]+) -->\n)(?P<body>.*?)(<!-- /facts:(?P=name) -->)", re.S)
-_SIGMA_A_TAG = {"0p01": "0.01", "0p1": "0.1", "1": "1"}
 
 
 def _pct(v) -> str:
@@ -168,7 +167,10 @@ _FAMILY = {"paper": "the paper's panels", "jensen": "Jensen et al. 2001 material
 
 
 def _values(vals, fmt="{:g}") -> str:
+    """One value, a set of up to seven, or the range of more."""
     vs = sorted(set(vals))
+    if len(vs) > 7:
+        return f"{fmt.format(vs[0])} to {fmt.format(vs[-1])}"
     return "{" + ", ".join(fmt.format(v) for v in vs) + "}" if len(vs) > 1 else fmt.format(vs[0])
 
 
