@@ -8,7 +8,7 @@ Implementing a model: subclass :class:`Model` (or :class:`RadialModel` for model
 r = |x| only), set the class attributes, implement ``_rd`` (or ``_rd_radial``) on validated,
 broadcast float64 arrays, and ``_total`` where a closed form exists. A built-in model is listed
 in ``_REGISTRY`` of ``bssrdf_ref/models/__init__.py``; another package registers its model
-through the entry-point group ``bssrdf_ref.models`` (see there and the README).
+through the entry-point group ``bssrdf_ref.models`` (see there and docs/validate.md).
 
 Geometries (:mod:`bssrdf_ref.geometry`). :meth:`Model.exitance` is the exitance per unit area on
 one side of any geometry; ``rd`` is its half-space case and stays the one method a plane model
