@@ -381,7 +381,7 @@ def add_model_commands(subparsers) -> None:
     sp.set_defaults(func=_cmd_profile)
 
     sp = subparsers.add_parser("total", help="total diffuse reflectance of a model", epilog=_EXAMPLES["total"])
-    sp.add_argument("model", metavar="MODEL")
+    sp.add_argument("model", metavar="MODEL", help="a registered model name (see 'bssrdf-ref models')")
     add_medium_arguments(sp)
     sp.add_argument("--theta-i", type=float, default=0.0, metavar="DEG", help="incidence angle in [0, 90) degrees")
     sp.set_defaults(func=_cmd_total)
