@@ -1,7 +1,9 @@
 """The body the photons walk in, as the kernel sees it (DESIGN §1, "Beyond the half-space").
 
-A geometry (:mod:`bssrdf_ref.geometry`) is packed into a float64 vector (:func:`geometry_vector`)
-and answered by four njit functions, so that no step of the walk assumes a surface at z = 0:
+A geometry (:mod:`bssrdf_ref.geometry`) is packed into a float64 vector (:func:`geometry_vector`);
+the kernel unpacks it once into a tuple of scalars (:func:`geometry_scalars`: a value, not an
+array, so the steps that read it on every flight count no references), and four njit functions
+answer from it, so that no step of the walk assumes a surface at z = 0:
 
 * :func:`face_hit`: which face a straight flight of length s from (z, uz) reaches (-1: none);
 * :func:`distance_to_face`: the distance along the flight to that face;
@@ -26,7 +28,7 @@ from numba import njit
 
 from bssrdf_ref.geometry import SIDES, as_geometry
 
-__all__ = ["geometry_vector", "face_hit", "distance_to_face", "face_normal_cos", "surface_coordinates",
+__all__ = ["geometry_vector", "geometry_scalars", "face_hit", "distance_to_face", "face_normal_cos", "surface_coordinates",
            "face_z", "G_KIND", "G_THICKNESS", "G_ETA_BELOW", "G_SIZE", "HALFSPACE", "SLAB", "TOP", "BOTTOM",
            "face_names"]
 
@@ -54,27 +56,34 @@ def face_names(geometry) -> tuple[str, ...]:
 
 
 @njit(cache=True, inline="always")
-def face_hit(gv, z, uz, s):
-    """The face a flight of length ``s`` from depth ``z`` with direction cosine ``uz`` reaches, or -1."""
+def geometry_scalars(gv):
+    """The geometry vector as the tuple (kind, thickness, η below) the other functions take."""
+    return gv[G_KIND], gv[G_THICKNESS], gv[G_ETA_BELOW]
+
+
+@njit(cache=True, inline="always")
+def face_hit(gs, z, uz, s):
+    """The face a flight of length ``s`` from depth ``z`` with direction cosine ``uz`` reaches, or -1
+    (``gs``: :func:`geometry_scalars`)."""
     if uz > 0.0 and z + s * uz >= 0.0:
         return TOP
-    if gv[G_KIND] == SLAB and uz < 0.0 and z + s * uz <= -gv[G_THICKNESS]:
+    if gs[G_KIND] == SLAB and uz < 0.0 and z + s * uz <= -gs[G_THICKNESS]:
         return BOTTOM
     return -1
 
 
 @njit(cache=True, inline="always")
-def distance_to_face(gv, face, z, uz):
+def distance_to_face(gs, face, z, uz):
     """Distance along the direction (cosine ``uz``) from depth ``z`` to ``face``."""
     if face == TOP:
         return -z / uz
-    return (-gv[G_THICKNESS] - z) / uz
+    return (-gs[G_THICKNESS] - z) / uz
 
 
 @njit(cache=True, inline="always")
-def face_z(gv, face):
+def face_z(gs, face):
     """The height of a plane face."""
-    return 0.0 if face == TOP else -gv[G_THICKNESS]
+    return 0.0 if face == TOP else -gs[G_THICKNESS]
 
 
 @njit(cache=True, inline="always")
@@ -91,8 +100,8 @@ def surface_coordinates(face, x, y, z):
 
 
 @njit(cache=True, inline="always")
-def depth_below(gv, face, z):
+def depth_below(gs, face, z):
     """Distance of a point at height ``z`` from the plane of ``face`` (> 0 inside)."""
     if face == TOP:
         return -z
-    return z + gv[G_THICKNESS]
+    return z + gs[G_THICKNESS]

@@ -45,8 +45,8 @@ import numpy as np
 from numba import njit, prange
 
 
-from .geometry import BOTTOM, G_ETA_BELOW, G_KIND, G_THICKNESS, SLAB, TOP, distance_to_face, face_hit, \
-    face_normal_cos, face_z, surface_coordinates
+from .geometry import G_ETA_BELOW, G_KIND, G_THICKNESS, SLAB, TOP, distance_to_face, face_hit, face_normal_cos, \
+    face_z, geometry_scalars, surface_coordinates
 from .rng import uniform, uniform_open
 from .phase import spin
 from .tallies import NEE_METHOD, NEE_MIXTURE, TE_OFFSET, TE_P, TG_BUFFER, TG_NCLS, TG_NEE_BOTTOM, TG_NEE_TOP, \
@@ -99,10 +99,10 @@ def launch_parameters(medium, theta_i: float, *, absorption: str, boundary: str,
 
 # ---- the physical steps, on one photon's state --------------------------------------------------
 @njit(cache=True, inline="always")
-def launch(p):
-    """The photon entering at the origin along the refracted beam, with weight T12 (the specular
-    reflection is booked apart): (x, y, z, ux, uy, uz, w)."""
-    return 0.0, 0.0, 0.0, p[P_UX0], 0.0, p[P_UZ0], p[P_W0]
+def launch(ux0, uz0, w0):
+    """The photon entering at the origin along the refracted beam (ux0, 0, uz0), with weight T12 =
+    ``w0`` (the specular reflection is booked apart): (x, y, z, ux, uy, uz, w)."""
+    return 0.0, 0.0, 0.0, ux0, 0.0, uz0, w0
 
 
 @njit(cache=True, inline="always")
@@ -112,28 +112,17 @@ def hop_length(sigma_t, rng):
 
 
 @njit(cache=True, inline="always")
-def hop(guided, resume, rest, x, y, z, ux, uy, uz, sigma_t, wp, rng):
-    """(free path, weight factor) of the next flight: drawn by the guide (hook ``flight``), the rest
-    of a flight a checkpoint stopped (``resume``), or the classical exponential."""
-    if guided:
-        return guided_flight(x, y, z, ux, uy, uz, sigma_t, wp, rng)
-    if resume:
-        return rest, 1.0
-    return hop_length(sigma_t, rng), 1.0
-
-
-@njit(cache=True, inline="always")
-def stops_at_checkpoint(gv, s, step, z, uz):
+def stops_at_checkpoint(gs, s, step, z, uz):
     """True when a flight of length ``s`` is stopped at the window checkpoint ``step``: it is longer,
     and no face comes first."""
-    return s > step and face_hit(gv, z, uz, step) < 0
+    return s > step and face_hit(gs, z, uz, step) < 0
 
 
 @njit(cache=True, inline="always")
-def move_to_face(gv, face, x, y, z, ux, uy, uz):
+def move_to_face(gs, face, x, y, z, ux, uy, uz):
     """The point where the flight from (x, y, z) along (ux, uy, uz) meets ``face``, on it exactly."""
-    t = distance_to_face(gv, face, z, uz)
-    return x + t * ux, y + t * uy, face_z(gv, face)
+    t = distance_to_face(gs, face, z, uz)
+    return x + t * ux, y + t * uy, face_z(gs, face)
 
 
 @njit(cache=True, inline="always")
@@ -165,20 +154,6 @@ def roulette_step(w, inv_m, m, rng):
     if uniform(rng) < inv_m:
         return -((m - 1.0) * w), w * m, True
     return w, w, False
-
-
-@njit(cache=True, inline="always")
-def score_next_event(x, y, depth, ux, uy, uz, w, cls, sigma_t, g, eta, tg, b, buf, rng_t):
-    """Next-event estimate of the vertex at ``depth`` below a face into that face's entry ``b`` of
-    the tally vector, its coordinates mirrored so that the face is z = 0 (``uz``: the arrival
-    direction's cosine with the face's outward normal), ``eta`` the index across the face."""
-    if tg[b + TE_P + NEE_METHOD] == NEE_MIXTURE:
-        geo = nee_geometry(tg, b)
-        k, val = nee_point(x, y, -depth, ux, uy, uz, sigma_t, g, eta, geo, rng_t)
-        if k >= 0:
-            buf[int(tg[b + TE_OFFSET]) + cls * geo[2] + k] += w * val
-    else:
-        nee_per_bin(x, y, -depth, ux, uy, uz, w, cls, sigma_t, g, eta, tg, b, buf, rng_t)
 
 
 @njit(cache=True, inline="always")
@@ -312,12 +287,21 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     max_events = np.int64(p[P_MAX_EVENTS])
     implicit = p[P_IMPLICIT] != 0.0
     split = p[P_SPLIT] != 0.0
-    eta_below = gv[G_ETA_BELOW] if gv[G_KIND] == SLAB else eta
+    gs = geometry_scalars(gv)
+    eta_below = gs[G_ETA_BELOW] if gs[G_KIND] == SLAB else eta
     eta_out_below = 1.0 / eta_below
+    ux0 = p[P_UX0]
+    uz0 = p[P_UZ0]
     k_cls = int(tg[TG_NCLS]) - 1
-    thickness = gv[G_THICKNESS]
-    # faces whose next-event entry may be on: the top, and the bottom of a slab
-    n_nee = 2 if tg[TG_NEE_BOTTOM] >= 0.0 else (1 if tg[TG_NEE_TOP] >= 0.0 else 0)
+    thickness = gs[G_THICKNESS]
+    nee_top = int(tg[TG_NEE_TOP])  # the next-event entries of the top and the bottom face (-1: none)
+    nee_bottom = int(tg[TG_NEE_BOTTOM])
+    geo_top = nee_geometry(tg, nee_top)
+    geo_bottom = nee_geometry(tg, nee_bottom)
+    off_top = int(tg[nee_top + TE_OFFSET]) if nee_top >= 0 else 0
+    off_bottom = int(tg[nee_bottom + TE_OFFSET]) if nee_bottom >= 0 else 0
+    mix_top = nee_top >= 0 and tg[nee_top + TE_P + NEE_METHOD] == NEE_MIXTURE
+    mix_bottom = nee_bottom >= 0 and tg[nee_bottom + TE_P + NEE_METHOD] == NEE_MIXTURE
     windows = wp[V_KIND] != 0.0
     guided = wp[V_GUIDE] != 0.0
     n_cells = int(wp[V_CELLS])
@@ -352,7 +336,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
             ctl[1 + slot] = i_photon
         n_traced += 1
         # ---- launch: refracted beam at the origin, specular part booked apart
-        x, y, z, ux, uy, uz, w = launch(p)
+        x, y, z, ux, uy, uz, w = launch(ux0, uz0, w0)
         n = np.int64(0)
         sp = 0
         family = 0
@@ -366,9 +350,16 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
             family += 1
             while True:
                 # ---- hop (hook "flight": a guided free path and its weight factor)
-                s, f = hop(guided, checkpoint, rest, x, y, z, ux, uy, uz, sigma_t, wp, rng)
+                if guided:
+                    s, f = guided_flight(x, y, z, ux, uy, uz, sigma_t, wp, rng)
+                elif checkpoint:  # the rest of the flight the last checkpoint stopped
+                    s = rest
+                    f = 1.0
+                else:
+                    s = hop_length(sigma_t, rng)
+                    f = 1.0
                 # ---- window checkpoint: a flight past the step stops there, unless a face comes first
-                checkpoint = stops_at_checkpoint(gv, s, step, z, uz)
+                checkpoint = stops_at_checkpoint(gs, s, step, z, uz)
                 if checkpoint:
                     if guided:
                         f = guided_survival(x, y, z, ux, uy, uz, step, sigma_t, wp)
@@ -379,10 +370,10 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                     absorbed -= (f - 1.0) * w
                     roulette -= (f - 1.0) * w
                     w *= f
-                face = face_hit(gv, z, uz, s)
+                face = face_hit(gs, z, uz, s)
                 if face >= 0:
                     # ---- boundary: move to the face, Fresnel from inside; cross or reflect
-                    x, y, z = move_to_face(gv, face, x, y, z, ux, uy, uz)
+                    x, y, z = move_to_face(gs, face, x, y, z, ux, uy, uz)
                     boundary += 1
                     eta_face = eta if face == TOP else eta_below
                     r = fresnel_unpolarized(face_normal_cos(face, ux, uy, uz), eta_out if face == TOP else eta_out_below)
@@ -425,15 +416,25 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                         scatterings += 1
                         direct = True
                         # ---- score the vertex: next-event estimates on the faces that keep them
-                        for face in range(n_nee):
-                            b = int(tg[TG_NEE_TOP + face])
-                            if b >= 0:
-                                if face == TOP:
-                                    score_next_event(x, y, -z, ux, uy, uz, w, min(n, k_cls + 1) - 1, sigma_t, g,
-                                                     eta, tg, b, buf, rng_t)
-                                else:
-                                    score_next_event(x, y, z + thickness, ux, uy, -uz, w, min(n, k_cls + 1) - 1,
-                                                     sigma_t, g, eta_below, tg, b, buf, rng_t)
+                        if nee_top >= 0:
+                            cls = min(n, k_cls + 1) - 1
+                            if mix_top:
+                                k, val = nee_point(x, y, z, ux, uy, uz, sigma_t, g, eta, geo_top, rng_t)
+                                if k >= 0:
+                                    buf[off_top + cls * geo_top[2] + k] += w * val
+                            else:
+                                nee_per_bin(x, y, z, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee_top, buf, rng_t)
+                        if nee_bottom >= 0:  # the vertex mirrored so that the bottom face is z = 0
+                            cls = min(n, k_cls + 1) - 1
+                            if mix_bottom:
+                                k, val = nee_point(x, y, -(z + thickness), ux, uy, -uz, sigma_t, g, eta_below,
+                                                   geo_bottom, rng_t)
+                                if k >= 0:
+                                    buf[off_bottom + cls * geo_bottom[2] + k] += w * val
+                            else:
+                                nee_per_bin(x, y, -(z + thickness), ux, uy, -uz, w, cls, sigma_t, g, eta_below, tg,
+                                            nee_bottom, buf, rng_t)
+
                     # ---- weight window (hook "collision", or a checkpoint): split a heavy photon, roulette a light one
                     if windows:
                         cell = collision_window(x, y, z, ux, uy, uz, wp)
