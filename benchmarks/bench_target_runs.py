@@ -40,7 +40,10 @@ from montecarlo.precision import TargetStatus  # noqa: E402
 
 
 def technique(text: str):
-    """``name`` or ``name:key=value,key=value`` -> a configuration of montecarlo.variance."""
+    """``name`` or ``name:key=value,key=value`` -> a configuration of montecarlo.variance (``none``:
+    analog transport, None)."""
+    if text == "none":
+        return None
     name, _, opts = text.partition(":")
     kw = {}
     for item in filter(None, opts.split(",")):
@@ -64,8 +67,10 @@ def seconds_to_target(scene, seconds: float, tg: dict) -> float:
     return seconds * status.sizing_ratio(scene.target()) ** 2
 
 
-def run(scene, cfg, threads, k=0):
+def run(scene, cfg, threads, k=0, time_limit=None):
     sc = replace(scene, variance=cfg, seed=scene.seed + 1000 * k)
+    if time_limit is not None:
+        sc = replace(sc, time_limit=time_limit)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = profiles.trace_scene(sc, threads=threads, progress=False)
@@ -80,12 +85,16 @@ def run(scene, cfg, threads, k=0):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", nargs="+", required=True)
+    ap.add_argument("--scenes", nargs="*", default=[])
     ap.add_argument("--techniques", nargs="+", default=["splitting", "pilot", "pilot:relearn=2"])
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--time-limit", type=float, default=None, help="seconds, in place of each scene's own limit")
+    ap.add_argument("--family", default=None, help="every scene whose name starts with this, after --scenes")
     args = ap.parse_args(argv)
+    if args.family:
+        args.scenes = list(args.scenes or []) + [n for n in profiles.scene_names() if n.startswith(args.family)]
     cfgs = [(t, technique(t)) for t in args.techniques]
     print(f"{'scene':28s} {'technique':22s} {'reached':>8s} {'total':>7s} {'s':>6s} {'met':>4s} "
           f"{'flagged':>8s} {'tracks/ph':>9s} {'FOM':>10s} {'FOM / first':>11s} {'t* s':>8s}")
@@ -95,7 +104,7 @@ def main(argv=None) -> int:
         out = {t: [] for t, _ in cfgs}
         for k in range(args.repeat):
             for t, cfg in cfgs:
-                out[t].append(run(scene, cfg, args.threads, k))
+                out[t].append(run(scene, cfg, args.threads, k, args.time_limit))
         base = np.median([r["fom"] for r in out[cfgs[0][0]]])
         for t, _ in cfgs:
             for r in out[t]:
@@ -121,7 +130,7 @@ def print_markdown(rows, names) -> None:
         t_star = {t: float(np.median([r["t_star"] for r in out[t]])) for t in names}
         cells = [f"{t_star[t]:.3g}" + ("" if all(r["met"] for r in out[t]) else " (not met)") for t in names]
         best = min(t_star, key=t_star.get)
-        pick = choose(m, sc.theta_i, r_max=sc.target().r_max)["variance"]
+        pick = choose(m, sc.theta_i, r_max=sc.target().r_max, geometry=sc.geometry)["variance"]
         ratio = f"{t_star[pick] / t_star[best]:.2f}" if pick in t_star else "not measured"
         print(f"| {name} | {m.albedo_reduced:.2f}, {sc.theta_i:g}°, {m.eta:g} | " + " | ".join(cells)
               + f" | {best} | {pick} | {ratio} |")

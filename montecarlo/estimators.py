@@ -15,9 +15,10 @@ measured by ``benchmarks/bench_total_fom.py``).
 
 from __future__ import annotations
 
+from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.medium import Medium
 
-__all__ = ["choose", "choose_variance", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
+__all__ = ["choose", "choose_variance", "choose_slab_variance", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
            "PILOT_FROM_THETA", "PILOT_FROM_G"]
 
 #: what a run's technique can be chosen for: the quantity whose figure of merit it maximises
@@ -43,8 +44,9 @@ PILOT_FROM_THETA = 75.0
 PILOT_FROM_G = 0.5
 
 
-def choose_variance(medium: Medium, theta_i: float) -> tuple[str, str]:
-    """(technique of :mod:`montecarlo.variance`, why) for a scene (benchmarks/estimators.md):
+def choose_variance(medium: Medium, theta_i: float, geometry=None) -> tuple[str, str]:
+    """(technique of :mod:`montecarlo.variance`, why) for a scene in the half-space
+    (benchmarks/estimators.md); on a slab :func:`choose_slab_variance`:
 
     * α' < :data:`PILOT_BELOW_ALBEDO`, θi >= :data:`PILOT_FROM_THETA` or g >= :data:`PILOT_FROM_G`:
       ``"pilot"`` (windows learnt from pilot rounds of the run), where the diffusion dipole is a
@@ -59,12 +61,19 @@ def choose_variance(medium: Medium, theta_i: float) -> tuple[str, str]:
     picked for and α' = 0.5 at 0°): the pick's seconds to the whole target within 1.2x of the
     fastest technique's in 36 and at most 2.1x (:data:`PILOT_BELOW_ALBEDO`'s comment).
     """
+    if as_geometry(geometry).kind == "slab":
+        return choose_slab_variance(medium, theta_i)
     a = medium.albedo_reduced
     if a < PILOT_BELOW_ALBEDO or theta_i >= PILOT_FROM_THETA or medium.g >= PILOT_FROM_G:
         return "pilot", (f"pilot windows: α' < {PILOT_BELOW_ALBEDO:g}, θi >= {PILOT_FROM_THETA:g}° or "
                          f"g >= {PILOT_FROM_G:g}, where the dipole adjoint is poor")
     return "adjoint", (f"dipole adjoint windows: α' >= {PILOT_BELOW_ALBEDO:g}, θi < {PILOT_FROM_THETA:g}°, "
                        f"g < {PILOT_FROM_G:g}")
+
+
+def choose_slab_variance(medium: Medium, theta_i: float) -> tuple[str, str]:
+    """(technique, why) on a slab: analog transport (no window technique serves a slab yet)."""
+    return "none", "analog transport: no window technique serves a slab"
 
 
 def choose_for_total(medium: Medium, theta_i: float) -> dict:
@@ -85,7 +94,8 @@ def choose_for_total(medium: Medium, theta_i: float) -> dict:
                       "measured scenes (benchmarks/estimators.md)"}
 
 
-def choose(medium: Medium, theta_i: float, r_max: float | None = None, optimize: str = "bins") -> dict:
+def choose(medium: Medium, theta_i: float, r_max: float | None = None, optimize: str = "bins",
+           geometry=None) -> dict:
     """``{"plane_estimator", "nee_method", "variance", "optimize", "reason"}`` for a scene whose
     counted bins reach ``r_max`` (the medium's length unit; None: not known) from the entry point,
     chosen for ``optimize`` (:data:`OPTIMIZE`): ``"bins"``, the rule below; ``"total"``,
@@ -107,7 +117,7 @@ def choose(medium: Medium, theta_i: float, r_max: float | None = None, optimize:
         return choose_for_total(medium, theta_i)
     far = r_max is not None and r_max / medium.mean_free_path > PER_BIN_BEYOND_MFP
     method = "per-bin" if far else "mixture"
-    var, why_var = choose_variance(medium, theta_i)
+    var, why_var = choose_variance(medium, theta_i, geometry)
     why = (f"per-bin next-event: bins beyond {PER_BIN_BEYOND_MFP:g} mean free paths" if far
            else "next-event mixture: fastest to the target in 8 of 14 measured scenes, within 2x in 12 "
                 "(benchmarks/estimators.md)")

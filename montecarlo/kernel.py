@@ -53,8 +53,8 @@ from .tallies import NEE_METHOD, NEE_MIXTURE, TE_OFFSET, TE_P, TG_BUFFER, TG_NCL
     fresnel_unpolarized, nee_geometry, nee_per_bin, nee_point, score_exit
 from .variance.hooks import collision_window, guided_direction, guided_flight, guided_survival
 from .variance.pilot import VISITS, close_visits, exit_importance, importance_on
-from .variance.windows import V_CELLS, V_CHECKPOINT, V_GUIDE, V_HEADER, V_KIND, V_MAX_SPLIT, V_MAX_TRACKS, V_STACK, V_SURVIVAL, \
-    apply_window
+from .variance.windows import V_CELLS, V_CHECKPOINT, V_GUIDE, V_HEADER, V_KIND, V_MAX_SPLIT, V_MAX_TRACKS, \
+    V_REFLECTIONS, V_STACK, V_SURVIVAL, apply_window
 
 __all__ = ["trace_batch", "trace_chunk", "launch_parameters", "kernel_modules", "P_SIZE", "D_NAMES"]
 
@@ -309,6 +309,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     stack_size = max(int(wp[V_STACK]), 1)
     max_tracks = int(wp[V_MAX_TRACKS])  # per photon and its copies; 0: only the stack bounds them
     step = wp[V_CHECKPOINT] / sigma_t if wp[V_CHECKPOINT] > 0.0 else math.inf  # window checkpoints along flights
+    at_reflections = windows and wp[V_REFLECTIONS] != 0.0  # a reflection at a face meets the window too
     stack = np.empty((stack_size, 9))
     ww = window_bounds(wp, w0)
     imp_on = importance_on(wp)
@@ -392,11 +393,19 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                             u, v = surface_coordinates(face, x, y, z)
                             score_exit(face, u, v, ux, uy, uz, e, min(n, k_cls + 1) - 1, eta_face, direct, tg, buf)
                         if imp_on:
-                            fam_score += e * exit_importance(x, y, wp)
+                            fam_score += e * exit_importance(face, x, y, wp)
                     if w == 0.0:
                         break
                     uz = -uz  # a plane face reflects the normal component
                     direct = False
+                    if at_reflections:  # split a heavy photon, as at a checkpoint; the copies leave reflected
+                        cell = collision_window(x, y, z, ux, uy, uz, wp)
+                        room = stack_size - sp + 1
+                        if max_tracks > 0:
+                            room = min(room, max_tracks - family - sp + 1)
+                        ncopy, w, _ = apply_window(w, 0.0, ww[cell, 1], ww[cell, 2], ww_max_split, room, rng)
+                        for _c in range(ncopy - 1):
+                            sp = push_copy(stack, sp, x, y, z, ux, uy, uz, w, n, direct)
                 else:
                     x += s * ux
                     y += s * uy

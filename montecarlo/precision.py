@@ -76,13 +76,13 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .tallies import split_name
+from .tallies import PLANE_TALLIES, split_name
 
 __all__ = ["Target", "batch_means", "batch_covariance", "correlation_of", "heavy_tail", "vov", "vov_critical",
            "grubbs_critical", "student_t_isf",
            "HEAVY_TAIL_ALPHA", "bin_distances",
            "target_status", "TargetStatus", "next_round", "relative_error", "flags_allowed",
-           "target_tallies", "is_spatial", "NoBinsCounted", "floor_bound", "floor_out_of_reach"]
+           "target_tallies", "is_spatial", "counted_sides", "NoBinsCounted", "floor_bound", "floor_out_of_reach"]
 
 #: nominal false-flag rate per bin of the heavy-tail test (:func:`heavy_tail`): the rate for batch
 #: sums drawn from an exponential law (skewness 2); batch sums less skewed are flagged less
@@ -110,7 +110,7 @@ SIZING_MARGIN = 1.0
 MIN_GROWTH = 1.1
 
 SPATIAL = ("plane_nee", "plane_strip", "plane_sector", "radial", "map2d")
-PLANE = ("plane_nee", "plane_strip", "plane_sector")
+PLANE = PLANE_TALLIES
 
 
 def is_spatial(name: str) -> bool:
@@ -503,6 +503,18 @@ def target_status(target: Target, tallies, values: dict, total: tuple[float, flo
     return TargetStatus(reached=_quantile(rel, target.fraction), unflagged=_quantile(rel[~flag], target.fraction),
                         counted=int(rel.size), met=int(np.sum(rel <= target.error)), flagged=int(flag.sum()),
                         total_reached=math.inf if total is None else relative_error(*total))
+
+
+def counted_sides(target: Target, tallies, values: dict) -> set[str]:
+    """The sides (``reflect``, ``transmit``) that have a bin the target counts: a face whose signal
+    stays below the floor everywhere in range (the bottom of a thick slab) holds neither its bins
+    nor its total to the target."""
+    out = set()
+    for name, (v, _, _) in values.items():
+        d = bin_distances(tallies, name)
+        if np.any((v >= target.floor) & (d >= target.r_min) & (d <= target.r_max)):
+            out.add(split_name(name)[1])
+    return out
 
 
 def next_round(photons_done: int, ratio: float, target: Target, margin: float = SIZING_MARGIN,

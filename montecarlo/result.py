@@ -37,7 +37,7 @@ from bssrdf_ref.geometry import HalfSpace, as_geometry, check_side, geometry_fro
 from bssrdf_ref.medium import Medium
 from bssrdf_ref.storage import array_manifest, atomic_write, mismatched_arrays
 
-from .tallies import TallySpec, tally_name
+from .tallies import PLANE_TALLIES, TallySpec, tally_name
 
 __all__ = ["Result", "FORMAT", "run_paths", "BATCH_PHOTONS", "energy_names"]
 
@@ -214,11 +214,11 @@ class Result:
         the bin's width in y).
         """
         check_side(self.geometry, side)
-        choices = ("plane_nee", "plane_strip", "plane_sector", "radial")
+        choices = PLANE_TALLIES + ("radial",)
         if tally is None:
-            tally = next((t for t in choices if f"{tally_name(t, side)}/all" in self.arrays), None)
-            if tally == "radial" and self.theta_i != 0.0:
-                tally = None
+            tally = self.tallies.plane_tally()
+            if tally is None and self.tallies.radial is not None and self.theta_i == 0.0:
+                tally = "radial"
             if tally is None:
                 raise ValueError("this run has no plane-of-incidence tally (plane_nee, plane_strip, plane_sector, "
                                  "or radial at theta_i = 0)")

@@ -49,8 +49,8 @@ from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, 
     D_SCATTERINGS, D_SIZE, D_SPECULAR, D_TRACKS, D_TRANSMITTED, D_UNSCATTERED_R, D_UNSCATTERED_T, launch_parameters
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
 from .compiled import warm_up
-from .precision import (NoBinsCounted, Target, batch_means, floor_out_of_reach, heavy_tail, is_spatial, next_round,
-                        relative_error, target_status, target_tallies)
+from .precision import (NoBinsCounted, Target, batch_means, counted_sides, floor_out_of_reach, heavy_tail,
+                        is_spatial, next_round, relative_error, target_status, target_tallies)
 from .result import BATCH_PHOTONS, Result, energy_names
 from .rng import batch_states
 from .tallies import TallySpec, split_name
@@ -196,7 +196,7 @@ def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
     return RunPlan(medium=medium, theta_i=theta_i, photons=photons, seed=seed, tallies=tallies, threads=threads,
                    target=target, options=opts, p=p, gv=geometry_vector(geometry, medium.eta),
                    layout=tallies.layout(geometry.sides),
-                   wp=_variance.off_vector() if cfg is None else _variance.kernel_vector(cfg, cfg.resolve(medium, tallies),
+                   wp=_variance.off_vector() if cfg is None else _variance.kernel_vector(cfg, cfg.resolve(medium, tallies, geometry),
                                                                                          ww),
                    geometry=geometry, technique=cfg, windows=ww)
 
@@ -258,7 +258,8 @@ class TargetRule:
         """The target's status; :class:`~montecarlo.precision.NoBinsCounted` when no bin can ever
         count (the floor above every bin the target would count)."""
         values = _target_values(plan, sums, n_b)
-        self.status = target_status(self.target, plan.tallies, values, total=_worst_total(plan, sums, n_b))
+        total = _worst_total(plan, sums, n_b, counted_sides(self.target, plan.tallies, values))
+        self.status = target_status(self.target, plan.tallies, values, total=total)
         why = floor_out_of_reach(self.target, plan.tallies, values) if self.status.counted == 0 else None
         if why:
             raise NoBinsCounted(why, self.target.floor, max(float(np.max(v[0])) for v in values.values()))
@@ -299,12 +300,14 @@ class TargetRule:
                 "stopped_by": stopped_by}
 
 
-def _worst_total(plan: RunPlan, sums, n_b) -> tuple[float, float]:
+def _worst_total(plan: RunPlan, sums, n_b, sides) -> tuple[float, float]:
     """(value, stderr) of the total, all orders, of the face whose relative error is the largest
-    (the reflectance; on a slab also the transmittance)."""
+    among the faces of ``sides`` (the reflectance; on a slab also the transmittance where the
+    target counts a bin of the bottom face, :func:`~montecarlo.precision.counted_sides`)."""
     out = None
     for t in plan.names:
-        if split_name(t)[0] == "total":
+        tally, side = split_name(t)
+        if tally == "total" and (side == "reflect" or side in sides):
             m, se = (float(v) for v in batch_means(sums[t].sum(axis=1), n_b))
             if out is None or relative_error(m, se) > relative_error(*out):
                 out = (m, se)

@@ -313,6 +313,9 @@ class DirectionHist:
         return np.full((self.n_mu, self.n_phi), (1.0 / self.n_mu) * (2 * np.pi / self.n_phi))
 
 
+#: the plane-of-incidence tallies, in the order :meth:`TallySpec.plane_tally` takes the first
+PLANE_TALLIES = ("plane_nee", "plane_strip", "plane_sector")
+
 #: fields added after runs were stored, with the value those runs had: a manifest without the field
 #: means that value (``PlaneNEE.method``: every run before it was traced per bin)
 _LEGACY = {"plane_nee": {"method": "per-bin"}}
@@ -387,6 +390,11 @@ class TallySpec:
 
     def active(self) -> list[str]:
         return [f.name for f in fields(self) if f.name != "orders" and getattr(self, f.name) is not None]
+
+    def plane_tally(self) -> str | None:
+        """The name of the run's plane-of-incidence tally, the first of ``plane_nee``, ``plane_strip``
+        and ``plane_sector`` it has (the one a window technique weights and a profile reads), or None."""
+        return next((n for n in PLANE_TALLIES if getattr(self, n) is not None), None)
 
     def to_dict(self) -> dict:
         """Plain JSON-able form; a field at its value of the manifests written before it existed is left

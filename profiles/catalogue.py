@@ -23,11 +23,15 @@ from functools import lru_cache
 from pathlib import Path
 
 from bssrdf_ref import Medium
+from bssrdf_ref.geometry import HalfSpace, Slab, as_geometry
 from bssrdf_ref.validation import check_theta_i
 from montecarlo import PlaneNEE, PlaneStrip, Radial, TallySpec, Target, variance as _variance
 from montecarlo.estimators import choose
 
-__all__ = ["Scene", "scene", "scene_names", "scenes", "CATALOGUE", "regime_of", "scene_for_medium"]
+__all__ = ["Scene", "scene", "scene_names", "scenes", "CATALOGUE", "regime_of", "scene_for_medium", "GEOMETRIES"]
+
+#: the ``geometry`` filters of :func:`scenes` and :func:`scene_names`
+GEOMETRIES = ("all", "halfspace", "slab")
 
 CATALOGUE = Path(__file__).with_name("scenes.toml")
 TALLY_NAMES = ("plane", "radial", "map", "total")
@@ -60,6 +64,7 @@ class Scene:
     plane_estimator: str = "nee"
     variance: object = None  # a montecarlo.variance configuration, or None (analog)
     nee_method: str = "mixture"  # PlaneNEE's method (the catalogue's default: montecarlo.estimators.choose)
+    geometry: object = field(default_factory=HalfSpace)  # bssrdf_ref.geometry: HalfSpace() or Slab(T)
     note: str = field(default="", compare=False)
 
     def target(self) -> Target | None:
@@ -76,7 +81,13 @@ class Scene:
 
     def simulate_options(self) -> dict:
         """Keyword arguments of :func:`montecarlo.simulate` for this scene (besides the tallies)."""
-        return {"batches": self.batches, "target": self.target(), "variance": self.variance}
+        return {"batches": self.batches, "target": self.target(), "variance": self.variance,
+                "geometry": self.geometry}
+
+    @property
+    def sides(self) -> tuple[str, ...]:
+        """The faces the scene's tallies are kept on (``reflect``; on a slab also ``transmit``)."""
+        return self.geometry.sides
 
     @property
     def length_scale(self) -> float:
@@ -109,12 +120,15 @@ class Scene:
             share = "every bin" if t.fraction == 1.0 else f"{t.fraction:.0%} of bins"
             budget = f"{t.error:.0%} in {share}" + ("" if t.total_error is None else f", total {t.total_error:.1%}") \
                 + ("" if t.max_flagged is None else f", flagged <= {t.max_flagged:.0%}")
-        return f"{self.name:38s} {self.regime:12s} θi={self.theta_i:4.0f}°  {what:32s} {budget}"
+        body = "" if self.geometry.kind == "halfspace" else f"  {self.geometry.describe()}"
+        return f"{self.name:38s} {self.regime:12s} θi={self.theta_i:4.0f}°  {what:32s} {budget}{body}"
 
 
-def regime_of(medium: Medium, theta_i: float, g_anisotropic: float = 0.5) -> str:
+def regime_of(medium: Medium, theta_i: float, g_anisotropic: float = 0.5, geometry=None) -> str:
     """The tolerance class of a medium and angle, by the rules written at the top of scenes.toml
-    (the stress set excepted, which is named, not derived)."""
+    (the stress set excepted, which is named, not derived); every slab is of regime ``slab``."""
+    if geometry is not None and geometry.kind == "slab":
+        return "slab"
     if medium.g >= g_anisotropic:
         return "anisotropic"
     if theta_i >= 75.0:
@@ -127,14 +141,18 @@ def regime_of(medium: Medium, theta_i: float, g_anisotropic: float = 0.5) -> str
 
 
 def scene_for_medium(medium: Medium, theta_i: float, error: float = 0.03, time_limit: float | None = 60.0,
-                     seed: int = 0, estimator: dict | None = None) -> Scene:
-    """A scene that is not in the catalogue: ``medium`` at ``theta_i``, the catalogue's default
-    grid (bins of 0.5 mean free paths out to 16, strip 0.5), traced to ``error`` in 95% of the bins
-    out to 8 mean free paths within ``time_limit`` seconds. ``estimator`` (plane_estimator,
-    variance, nee_method) defaults to the choice of :func:`montecarlo.estimators.choose`."""
+                     seed: int = 0, estimator: dict | None = None, geometry=None) -> Scene:
+    """A scene that is not in the catalogue: ``medium`` at ``theta_i`` (in ``geometry``, None: the
+    half-space), the catalogue's default grid (bins of 0.5 mean free paths out to 16, strip 0.5),
+    traced to ``error`` in 95% of the bins out to 8 mean free paths within ``time_limit`` seconds.
+    ``estimator`` (plane_estimator, variance, nee_method) defaults to the choice of
+    :func:`montecarlo.estimators.choose`."""
     theta_i = check_theta_i(theta_i)
-    est = choose(medium, theta_i, r_max=8.0 * medium.mean_free_path) if estimator is None else estimator
-    sc = Scene(name="traced-medium", regime=regime_of(medium, theta_i), medium=medium, theta_i=theta_i,
+    geometry = as_geometry(geometry)
+    est = choose(medium, theta_i, r_max=8.0 * medium.mean_free_path, geometry=geometry) if estimator is None \
+        else estimator
+    sc = Scene(name="traced-medium", regime=regime_of(medium, theta_i, geometry=geometry), medium=medium,
+               theta_i=theta_i, geometry=geometry,
                  photons=None, seed=int(seed), target_spec=(("error", float(error)), ("fraction", 0.95),
                                                             ("x_max", 8.0)),
                  time_limit=time_limit, plane_estimator=est["plane_estimator"],
@@ -169,7 +187,8 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
     d = {**defaults, **entry}
     unknown = set(d) - {"regime", "theta_i", "photons", "seed", "tallies", "x_max", "bin_width", "strip_width",
                         "units", "batches", "medium", "material", "channel", "note", "target", "time_limit",
-                        "plane_estimator", "variance", "nee_method", "total_error", "max_flagged"}
+                        "plane_estimator", "variance", "nee_method", "total_error", "max_flagged", "thickness",
+                        "eta_below"}
     if unknown:
         raise ValueError(f"scene {name}: unknown keys {sorted(unknown)}")
     target = d.get("target")
@@ -188,6 +207,10 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
     if units not in ("mfp", "length"):
         raise ValueError(f"scene {name}: units must be 'mfp' or 'length'; got {units!r}")
     photons = d.get("photons")
+    try:
+        geometry = _geometry_of(d, medium.mean_free_path if units == "mfp" else 1.0)
+    except ValueError as exc:
+        raise ValueError(f"scene {name}: {exc}") from None
     sc = Scene(name=name, regime=str(d["regime"]), medium=medium, theta_i=check_theta_i(d.get("theta_i", 0.0)),
                  photons=None if photons is None else int(photons), seed=int(d["seed"]), tallies=tallies, x_max=float(d.get("x_max", 16.0)),
                  bin_width=float(d.get("bin_width", 0.5)), strip_width=float(d.get("strip_width", 0.5)),
@@ -195,13 +218,14 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
                  channel=d.get("channel"), note=str(d.get("note", "")),
                  target_spec=tuple(sorted((target or {}).items())),
                  time_limit=None if d.get("time_limit") is None else float(d["time_limit"]),
-                 total_error=_target_number(d, "total_error"), max_flagged=_target_number(d, "max_flagged"))
+                 total_error=_target_number(d, "total_error"), max_flagged=_target_number(d, "max_flagged"),
+                 geometry=geometry)
     try:
         t = sc.target()  # a bad target or tally is an error of the catalogue, not of a later run
     except ValueError as exc:
         raise ValueError(f"scene {name}: {exc}") from None
     reach = t.r_max if t is not None else sc.x_max * sc.length_scale  # the farthest counted bin
-    choice = choose(medium, sc.theta_i, r_max=reach)
+    choice = choose(medium, sc.theta_i, r_max=reach, geometry=geometry)
     est = d.get("plane_estimator", choice["plane_estimator"])
     if est not in PLANE_ESTIMATORS:
         raise ValueError(f"scene {name}: plane_estimator must be one of {PLANE_ESTIMATORS}; got {est!r}")
@@ -213,6 +237,19 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
                  nee_method=str(d.get("nee_method", choice["nee_method"])))
     sc.tally_spec()
     return sc
+
+
+def _geometry_of(d: dict, unit: float):
+    """The scene's geometry: a slab of ``thickness`` (grid units, ``unit`` in the medium's length
+    unit), with ``eta_below`` the relative index across its bottom face, or the half-space."""
+    if d.get("thickness") is None:
+        if d.get("eta_below") is not None:
+            raise ValueError("eta_below needs a thickness (a slab)")
+        return HalfSpace()
+    t = d["thickness"]
+    if isinstance(t, bool) or not isinstance(t, (int, float)):
+        raise ValueError(f"thickness must be a number > 0 (grid units); got {t!r}")
+    return Slab(float(t) * unit, eta_below=d.get("eta_below"))
 
 
 @lru_cache(maxsize=4)
@@ -227,14 +264,17 @@ def _catalogue(path) -> dict[str, Scene]:
     return _load(str(CATALOGUE if path is None else path))
 
 
-def scenes(path: Path | str | None = None) -> dict[str, Scene]:
-    """All scenes of the catalogue (default ``CATALOGUE``), by name, in file order."""
-    return dict(_catalogue(path))
+def scenes(path: Path | str | None = None, geometry: str = "all") -> dict[str, Scene]:
+    """The scenes of the catalogue (default ``CATALOGUE``), by name, in file order: all of them, or
+    those whose geometry is of kind ``geometry`` (:data:`GEOMETRIES`: ``"halfspace"``, ``"slab"``)."""
+    if geometry not in GEOMETRIES:
+        raise ValueError(f"geometry must be one of {', '.join(GEOMETRIES)}; got {geometry!r}")
+    return {n: s for n, s in _catalogue(path).items() if geometry in ("all", s.geometry.kind)}
 
 
-def scene_names(path: Path | str | None = None) -> list[str]:
-    """Names of all scenes, in file order."""
-    return list(_catalogue(path))
+def scene_names(path: Path | str | None = None, geometry: str = "all") -> list[str]:
+    """Names of the scenes of :func:`scenes`, in file order."""
+    return list(scenes(path, geometry))
 
 
 def scene(name: str, path: Path | str | None = None) -> Scene:

@@ -44,7 +44,12 @@ class Reference:
 
     @property
     def plane_tally(self) -> str:
-        return "plane_nee" if self.result.tallies.plane_nee is not None else "plane_strip"
+        return self.result.tallies.plane_tally()
+
+    @property
+    def sides(self) -> tuple[str, ...]:
+        """The faces the reference has: ``("reflect",)``, or ``("reflect", "transmit")`` on a slab."""
+        return self.result.sides
 
     @property
     def x_edges(self) -> np.ndarray:
@@ -59,13 +64,13 @@ class Reference:
     def strip_width(self) -> float:
         return getattr(self.result.tallies, self.plane_tally).width
 
-    def profile(self, order: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(x, Rd, standard error) of the plane-of-incidence profile for ``order``."""
-        return self.result.plane_profile(order, tally=self.plane_tally)
+    def profile(self, order: str = "all", side: str = "reflect") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x, Rd or Tt, standard error) of the plane-of-incidence profile for ``order`` on ``side``."""
+        return self.result.plane_profile(order, tally=self.plane_tally, side=side)
 
-    def heavy_tail(self, order: str = "all") -> np.ndarray:
+    def heavy_tail(self, order: str = "all", side: str = "reflect") -> np.ndarray:
         """Bins flagged as heavy-tailed (:func:`montecarlo.precision.heavy_tail`) for ``order``."""
-        return self.result.heavy_tail(self.plane_tally, order)
+        return self.result.heavy_tail(self.plane_tally, order, side)
 
     @property
     def rd(self) -> np.ndarray:
@@ -133,17 +138,17 @@ def _variance_matches(sc: Scene, res: Result) -> bool:
     differs in the last bit)."""
     rec = _variance.recorded(res.options)
     window = None if rec is None else _variance.first_stored_window(res.stats, res.arrays, rec.get("windows"))
-    return _variance.record_matches(sc.variance, sc.medium, sc.tally_spec(), sc.theta_i, rec, window)
+    return _variance.record_matches(sc.variance, sc.medium, sc.tally_spec(), sc.theta_i, rec, window, sc.geometry)
 
 
 def _check_matches(sc: Scene, res: Result, path: Path) -> None:
     target = sc.target()
-    want = {"medium": sc.medium.as_dict(), "theta_i": sc.theta_i, "seed": sc.seed,
+    want = {"medium": sc.medium.as_dict(), "theta_i": sc.theta_i, "seed": sc.seed, "geometry": sc.geometry.to_dict(),
             "tallies": sc.tally_spec().to_dict(), "batches": sc.batches,
             "target": _comparable_target(None if target is None else target.inputs(), res.options.get("target")),
             "variance": True}
     have = {"medium": res.medium.as_dict(), "theta_i": res.theta_i, "seed": res.seed,
-            "tallies": res.tallies.to_dict(), "batches": res.options.get("batches"),
+            "geometry": res.geometry.to_dict(), "tallies": res.tallies.to_dict(), "batches": res.options.get("batches"),
             "target": res.options.get("target"), "variance": _variance_matches(sc, res)}
     if target is None or sc.photons is not None:
         want["photons"], have["photons"] = sc.photons, res.photons_requested
@@ -166,10 +171,11 @@ def load(name: str, data_dir: Path | str = DATA_DIR) -> Reference:
     return Reference(sc, res)
 
 
-def stored(data_dir: Path | str = DATA_DIR) -> list[str]:
-    """Scenes whose reference is stored and matches the catalogue."""
+def stored(data_dir: Path | str = DATA_DIR, geometry: str = "all") -> list[str]:
+    """Scenes (of ``geometry``: :data:`profiles.catalogue.GEOMETRIES`) whose reference is stored and
+    matches the catalogue."""
     out = []
-    for name in scene_names():
+    for name in scene_names(geometry=geometry):
         try:
             load(name, data_dir)
         except ValueError:

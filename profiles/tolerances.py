@@ -283,7 +283,7 @@ def measure(data_dir: Path | str = DATA_DIR, models=None) -> dict[tuple[str, str
     """The record of every stored scene and every model in its domain: (scene, model) -> Record."""
     models = builtin_models() if models is None else models
     out = {}
-    for name, sc in scenes().items():
+    for name, sc in scenes(geometry="halfspace").items():
         try:
             ref = load(name, data_dir)
         except ValueError:

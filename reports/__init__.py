@@ -83,7 +83,7 @@ def _scenes_for(family: str) -> list[str]:
         return appearance.appearance_scenes()
     if family in ("render", "ground-truth"):  # no model evaluations: its own disk images / the run records
         return []
-    return profiles.scene_names()
+    return profiles.scene_names(geometry="halfspace")
 
 
 def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False, fresh_photons: int | None = None,

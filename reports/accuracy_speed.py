@@ -39,7 +39,7 @@ REGIMES = {
 def regime_scenes(regime: str) -> list[str]:
     """Catalogue scenes of a regime (whether stored or not)."""
     pred = REGIMES[regime][1]
-    return [n for n, s in profiles.scenes().items() if pred(s)]
+    return [n for n, s in profiles.scenes(geometry="halfspace").items() if pred(s)]
 
 
 def tracer_error(ev, scene_name: str) -> float:

@@ -289,14 +289,15 @@ def collect(data_dir=None, cache_dir=OUT_DIR / ".cache", workers: int | None = N
     refs = ReferenceSet(profiles.DATA_DIR if data_dir is None else data_dir, progress=False, log=lambda *a: None)
     ev = Evaluator(refs, cache_dir=cache_dir, workers=workers)
     paper_profiles.register(ev)  # as the report does: the paper panels' evaluations carry its fine grid
-    names = refs.available(profiles.scene_names())
+    names = refs.available(profiles.scene_names(geometry="halfspace"))  # the models' verdicts: the half-space's
+    stored = refs.available(profiles.scene_names())  # the catalogue's state: every reference
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         v = verdicts.collect(ev, names)
     if cache_dir is not None:
         ev.save_cache()
-    rows = [ground_truth.precision_row(refs.get(n)) for n in names]
-    threads = {refs.get(n).result.stats.get("threads") for n in names}
+    rows = [ground_truth.precision_row(refs.get(n)) for n in stored]
+    threads = {refs.get(n).result.stats.get("threads") for n in stored}
     return {"claim": v["claim"], "advice": {n: v["advice"][n] for n in names},
             "regimes": {n: profiles.scene(n).regime for n in names}, "models": list(ev.models),
             "catalogue": catalogue_state(rows, threads, store_size(refs.data_dir))}

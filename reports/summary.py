@@ -149,7 +149,7 @@ def nearest_scene(refs, medium, theta_i: float) -> tuple[str | None, dict | None
     or (None, terms of the nearest, why) when no such scene is near."""
     want = _params(medium, theta_i)
     ranked = []
-    for name, sc in profiles.scenes().items():
+    for name, sc in profiles.scenes(geometry="halfspace").items():
         t = _distance_terms(want, _params(sc.medium, sc.theta_i))
         score = math.sqrt(sum((t[k] / NEAR[k]) ** 2 for k in NEAR))
         ranked.append((score, name, t))

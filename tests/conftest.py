@@ -41,11 +41,13 @@ import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
 
 
-def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, variance=None, **options):
+def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, variance=None, geometry=None, **options):
     """Per-batch sums of a one-round run: ({"<tally>/<view>": (batches, ...) sums per bin area},
     photons per batch). ``batch_means`` of them is what ``simulate(medium, theta_i, photons, seed,
-    tallies, batches=batches, variance=variance, **options)`` reports; ``options`` are
-    simulate's absorption, boundary, w_min, roulette_survival, max_events (default DEFAULTS)."""
+    tallies, batches=batches, variance=variance, geometry=geometry, **options)`` reports; ``options``
+    are simulate's absorption, boundary, w_min, roulette_survival, max_events (default DEFAULTS).
+    On a slab the bottom face's tallies are ``transmit/<tally>``."""
+    from bssrdf_ref.geometry import as_geometry
     from montecarlo.geometry import geometry_vector
     from montecarlo.kernel import D_PHOTONS, launch_parameters
     from montecarlo.rng import batch_states
@@ -56,14 +58,14 @@ def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, varian
     if set(options) - set(keys):
         raise ValueError(f"options must be among {keys}; got {sorted(options)}")
     p = launch_parameters(medium, theta_i, **{k: options.get(k, DEFAULTS[k]) for k in keys})
-    wp = techniques.prepare(variance, medium, tallies, theta_i)[1]
+    wp = techniques.prepare(variance, medium, tallies, theta_i, geometry)[1]
     n_b = np.full(batches, photons // batches, dtype=np.int64)
     n_b[: photons % batches] += 1  # as simulate splits a round
-    layout = tallies.layout()
-    diag, raw = trace_batches(p, geometry_vector(None, medium.eta), layout.vector, wp, batch_states(seed, batches, 0),
-                              n_b, layout.shapes)
+    layout = tallies.layout(as_geometry(geometry).sides)
+    diag, raw = trace_batches(p, geometry_vector(geometry, medium.eta), layout.vector, wp,
+                              batch_states(seed, batches, 0), n_b, layout.shapes)
     W, areas, out = tallies.view_weights(), tallies.areas(), {}
-    for t in ["total"] + tallies.active():
+    for t in layout.shapes:
         by_view = np.einsum("vc,bc...->bv...", W, raw[t])
         for j, v in enumerate(tallies.views()):
             out[f"{t}/{v}"] = by_view[:, j] / areas[t]

@@ -129,8 +129,8 @@ def setup(variance, medium, tallies, theta_i: float = 0.0, geometry=None) -> tup
     if cfg is None:
         return None, None, None
     serves(cfg, geometry)
-    params = cfg.resolve(medium, tallies)
-    ww = cfg.windows(medium, tallies, theta_i)
+    params = cfg.resolve(medium, tallies, geometry)
+    ww = cfg.windows(medium, tallies, theta_i, geometry)
     return cfg, _record(cfg.name, params, ww), ww
 
 
@@ -159,7 +159,7 @@ def prepare(variance, medium, tallies, theta_i: float = 0.0, geometry=None) -> t
     cfg, rec, ww = setup(variance, medium, tallies, theta_i, geometry)
     if cfg is None:
         return None, off_vector()
-    return rec, kernel_vector(cfg, cfg.resolve(medium, tallies), ww)
+    return rec, kernel_vector(cfg, cfg.resolve(medium, tallies, geometry), ww)
 
 
 def record(variance, medium, tallies, theta_i: float = 0.0) -> dict | None:
@@ -167,7 +167,8 @@ def record(variance, medium, tallies, theta_i: float = 0.0) -> dict | None:
     return setup(variance, medium, tallies, theta_i)[1]
 
 
-def record_matches(variance, medium, tallies, theta_i: float, stored: dict | None, stored_window=None) -> bool:
+def record_matches(variance, medium, tallies, theta_i: float, stored: dict | None, stored_window=None,
+                   geometry=None) -> bool:
     """Whether a stored run's variance record ``stored`` is what a run with this ``variance=``
     argument records now (:func:`record`), judged without the windows' digest where the run's
     first-round window is at hand (``stored_window``, :func:`first_stored_window`): its name and
@@ -179,10 +180,12 @@ def record_matches(variance, medium, tallies, theta_i: float, stored: dict | Non
     cfg = configuration(variance)
     if cfg is None or stored is None:
         return cfg is None and stored is None
-    params = cfg.resolve(medium, tallies)
+    if as_geometry(geometry).kind not in cfg.geometries:
+        return False
+    params = cfg.resolve(medium, tallies, geometry)
     if not _same_parameters({"method": cfg.name, **params}, {k: v for k, v in stored.items() if k != "windows"}):
         return False
-    ww = cfg.windows(medium, tallies, theta_i)
+    ww = cfg.windows(medium, tallies, theta_i, geometry)
     if ww is None or "windows" not in stored:
         return ww is None and "windows" not in stored
     if stored_window is not None:

@@ -161,7 +161,7 @@ class DwivediWalk(Technique):
             return cls(checkpoint=self.checkpoint)
         return None if cls is None else cls()
 
-    def resolve(self, medium, tallies) -> dict:
+    def resolve(self, medium, tallies, geometry=None) -> dict:
         """ν, the two mixture probabilities and the window method for ``medium``, validated."""
         p_direction = P_DIRECTION * (1.0 - abs(medium.g)) ** 2 if self.p_direction is None else self.p_direction
         for name, v in (("p_direction", p_direction), ("p_distance", self.p_distance)):
@@ -187,7 +187,7 @@ class DwivediWalk(Technique):
             out["checkpoint_step"] = window_params["checkpoint_step"]
         return out
 
-    def windows(self, medium, tallies, theta_i: float = 0.0):
+    def windows(self, medium, tallies, theta_i: float = 0.0, geometry=None):
         """The weight windows of ``window_method`` (None for ``"none"``)."""
         self.resolve(medium, tallies)
         wcfg = self._window_config()

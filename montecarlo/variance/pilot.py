@@ -54,8 +54,10 @@ seed gives the same windows, and the same tallies, at any thread or worker count
 * registry entry: :data:`TECHNIQUE`, and the window generator method ``"forward"``.
 
 The pilot block of the kernel window vector (from the slot its header's ``V_PILOT`` names, after
-the bounds): ``[x0, dx, nx, half width, q_T, q_0 ... q_{nx-1}]``, the plane bins' geometry and
-weights.
+the bounds): ``[x0, dx, nx, half width, faces, q_T, q_0 ... q_{nx-1}]``, the plane bins' geometry
+and the weights of the top face, then on a slab (faces = 2) ``q'_T, q'_0 ... q'_{nx-1}``, the
+bottom face's (its plane bins and its total, weighted as the top's). On a slab the prior is the
+slab's adjoint (:mod:`~montecarlo.variance.adjoint`), whose mesh spans the thickness.
 """
 
 from __future__ import annotations
@@ -66,6 +68,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..tallies import tally_name
 from .adjoint import AdjointWindows, DepthLateral
 from .technique import Technique
 from .windows import CHECKPOINT, V_PILOT, WeightWindows, WindowGenerator
@@ -77,8 +80,8 @@ __all__ = ["PilotWindows", "PilotHook", "pilot_windows", "exit_importance", "clo
 #: (the importance estimate then misses them; the tallies are untouched)
 VISITS = 4096
 
-# slots of the pilot block, after the bounds
-Q_X0, Q_DX, Q_NX, Q_HW, Q_TOTAL, Q_BINS = range(6)
+# slots of the pilot block, after the bounds; a face's weights start at Q_TOTAL + face (nx + 1)
+Q_X0, Q_DX, Q_NX, Q_HW, Q_FACES, Q_TOTAL = range(6)
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,7 @@ class PilotWindows(Technique):
 
     Parameters: the mesh, weighting and clamps of :class:`~montecarlo.variance.adjoint.AdjointWindows`
     (``nx``, ``ny``, ``nz``, ``y_max``, ``depth_max``, ``r_min``, ``total_weight``, ``max_split``,
-    ``max_gain``, ``max_tracks``, ``checkpoint``: the prior's and the pilot's); ``pilot_fraction`` the share of a
+    ``max_gain``, ``max_tracks``, ``checkpoint``, ``at_reflections``: the prior's and the pilot's); ``pilot_fraction`` the share of a
     fixed photon budget each of the two pilot rounds gets (in (0, 0.4]; a target run's rounds
     are sized by its target); ``min_visits`` the visits a cell needs before its own importance is
     used (>= 1); ``trust`` how far, in octaves, the pilot may move a window centre from the
@@ -110,22 +113,21 @@ class PilotWindows(Technique):
     min_visits: int = 50
     trust: float = 3.0
     relearn: int = 2
+    at_reflections: bool | None = None
 
     name = "pilot"
-    geometry_note = "its exit importance scores the top face's plane bins only"
+    geometries = ("halfspace", "slab")
     #: rounds the windows are learnt from (a target run gives each the first round's photons)
     pilot_rounds = 2
 
     def prior(self) -> AdjointWindows:
-        """The windows of the pilot rounds: the dipole FW-CADIS windows on the same mesh."""
-        return AdjointWindows(nx=self.nx, ny=self.ny, nz=self.nz, y_max=self.y_max, depth_max=self.depth_max,
-                              r_min=self.r_min, total_weight=self.total_weight, max_split=self.max_split,
-                              max_gain=self.max_gain, max_tracks=self.max_tracks,
-                              checkpoint=self.checkpoint, far_step=None)
+        """The windows of the pilot rounds: the dipole FW-CADIS windows on the same mesh, with every
+        option the two share (:data:`PRIOR_OPTIONS`) and no far step."""
+        return AdjointWindows(**{k: getattr(self, k) for k in PRIOR_OPTIONS}, far_step=None)
 
-    def resolve(self, medium, tallies) -> dict:
+    def resolve(self, medium, tallies, geometry=None) -> dict:
         """The prior's parameters and the pilot's, validated."""
-        out = self.prior().resolve(medium, tallies)
+        out = self.prior().resolve(medium, tallies, geometry)
         f = self.pilot_fraction
         if isinstance(f, bool) or not isinstance(f, (int, float)) or not (math.isfinite(f) and 0.0 < f <= 0.4):
             raise ValueError(f"pilot pilot_fraction must be in (0, 0.4]; got {f!r}")
@@ -141,10 +143,10 @@ class PilotWindows(Technique):
         out = {**out, "pilot_fraction": float(f), "min_visits": int(v), "trust": float(t)}
         return {**out, "relearn": int(r)} if r else out
 
-    def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
+    def windows(self, medium, tallies, theta_i: float = 0.0, geometry=None) -> WeightWindows:
         """The windows of the pilot rounds (the prior's); later rounds' come from :class:`PilotHook`."""
-        self.resolve(medium, tallies)
-        return self.prior().windows(medium, tallies, theta_i)
+        self.resolve(medium, tallies, geometry)
+        return self.prior().windows(medium, tallies, theta_i, geometry)
 
     def round_sizes(self, photons: int, batches: int) -> list[int]:
         """A fixed budget of ``photons`` in rounds: two pilots of ``pilot_fraction`` each, ``relearn``
@@ -159,8 +161,12 @@ class PilotWindows(Technique):
         return PilotHook(self, plan)
 
 
+#: the options a pilot gives its prior (the fields of both configurations)
+PRIOR_OPTIONS = tuple(sorted(set(PilotWindows.__dataclass_fields__) & set(AdjointWindows.__dataclass_fields__)))
+
+
 def _plane(tallies):
-    name = next(n for n in ("plane_nee", "plane_strip", "plane_sector") if getattr(tallies, n) is not None)
+    name = tallies.plane_tally()
     return name, getattr(tallies, name)
 
 
@@ -175,8 +181,8 @@ class PilotHook:
     def __init__(self, cfg: PilotWindows, plan):
         self.cfg = cfg
         self.plan = plan
-        self.params = cfg.resolve(plan.medium, plan.tallies)
-        self.prior = cfg.windows(plan.medium, plan.tallies, plan.theta_i)
+        self.params = cfg.resolve(plan.medium, plan.tallies, plan.geometry)
+        self.prior = cfg.windows(plan.medium, plan.tallies, plan.theta_i, plan.geometry)
         self.windows: WeightWindows | None = None
         self._used: list = [([], self.prior)]
         self._imp = None  # the importance tallied so far (rounds 1 on), summed over batches
@@ -212,8 +218,19 @@ class PilotHook:
         name, plane = _plane(self.plan.tallies)
         edges = plane.x.edges
         xc = 0.5 * (edges[1:] + edges[:-1])
-        r_hat = np.sum(sums[name], axis=(0, 1)) / photons  # per photon, all orders
-        t_hat = float(np.sum(sums["total"])) / photons
+        half = 0.5 * getattr(plane, "width", 0.0) if name != "plane_sector" else 0.0
+        sides = self.plan.geometry.sides
+        head = [float(edges[0]), float(edges[1] - edges[0]), float(len(xc)), half, float(len(sides))]
+        return np.concatenate([head] + [self.face_weights(sums, photons, side) for side in sides])
+
+    def face_weights(self, sums: dict, photons: float, side: str) -> np.ndarray:
+        """``[q_T, q_0 ... q_{nx-1}]`` of the face of ``side`` (module docstring, step 1); the bottom
+        face's total weighs only where one of its bins does (as the target holds a face)."""
+        name, plane = _plane(self.plan.tallies)
+        edges = plane.x.edges
+        xc = 0.5 * (edges[1:] + edges[:-1])
+        r_hat = np.sum(sums[tally_name(name, side)], axis=(0, 1)) / photons  # per photon, all orders
+        t_hat = float(np.sum(sums[tally_name("total", side)])) / photons
         area = plane.area()
         floor = 0.0 if self.plan.target is None else self.plan.target.floor
         counted = (np.abs(xc) >= self.params["r_min"]) & (r_hat > 0) & (r_hat / area >= floor)
@@ -221,10 +238,9 @@ class PilotHook:
         if np.any(counted):  # bins the pilot did not reach, beyond the reached ones: the largest weight
             reach = (np.abs(xc) >= self.params["r_min"]) & (r_hat == 0)
             q[reach] = q[counted].max()
-        half = 0.5 * getattr(plane, "width", 0.0) if name != "plane_sector" else 0.0
-        q_tot = self.params["total_weight"] / t_hat if t_hat > 0 else 0.0
-        head = [float(edges[0]), float(edges[1] - edges[0]), float(len(xc)), half, q_tot]
-        return np.concatenate([head, q])
+        weighs = t_hat > 0 and (side == "reflect" or bool(np.any(counted)))
+        q_tot = self.params["total_weight"] / t_hat if weighs else 0.0
+        return np.concatenate([[q_tot], q])
 
 
 def pilot_windows(prior: WeightWindows, imp: np.ndarray, params: dict) -> WeightWindows:
@@ -253,9 +269,7 @@ def pilot_windows(prior: WeightWindows, imp: np.ndarray, params: dict) -> Weight
     centre = np.clip(centre, 2.0 * prior.lower_bounds / trust, 2.0 * prior.lower_bounds * trust)
     g = params["max_gain"]
     centre = np.clip(centre, 2.0 ** -g, 2.0 ** g)
-    return WeightWindows(prior.mesh, 0.5 * centre, upper_bound_ratio=4.0, survival_ratio=2.0,
-                         max_split=prior.max_split, max_stack=prior.max_stack, max_tracks=prior.max_tracks,
-                         checkpoint_step=prior.checkpoint_step)
+    return prior.with_bounds(0.5 * centre)
 
 
 def _blocked(mesh: DepthLateral, imp: np.ndarray, f: int, min_visits: int) -> tuple[np.ndarray, np.ndarray]:
@@ -271,8 +285,8 @@ def _blocked(mesh: DepthLateral, imp: np.ndarray, f: int, min_visits: int) -> tu
     return np.where(good, score / np.where(weight > 0, weight, 1.0), 0.0), good
 
 
-WindowGenerator.register("forward", lambda medium, tallies, theta_i=0.0, **kw:
-                         PilotWindows(**kw).windows(medium, tallies, theta_i))
+WindowGenerator.register("forward", lambda medium, tallies, theta_i=0.0, geometry=None, **kw:
+                         PilotWindows(**kw).windows(medium, tallies, theta_i, geometry))
 
 
 @njit(cache=True, inline="always")
@@ -282,14 +296,19 @@ def importance_on(wp):
 
 
 @njit(cache=True, inline="always")
-def exit_importance(x, y, wp):
-    """Weighted score per unit weight of an escape at (x, y): q_T, plus q_b when (x, y) is in plane bin b."""
+def exit_importance(face, x, y, wp):
+    """Weighted score per unit weight of an escape through ``face`` at (x, y): the face's q_T, plus
+    its q_b when (x, y) is in plane bin b; 0 through a face the block has no weights for."""
     q0 = int(wp[V_PILOT])
-    out = wp[q0 + Q_TOTAL]
+    if face >= int(wp[q0 + Q_FACES]):
+        return 0.0
+    nx = int(wp[q0 + Q_NX])
+    base = q0 + Q_TOTAL + face * (nx + 1)
+    out = wp[base]
     if abs(y) <= wp[q0 + Q_HW]:
         k = int(math.floor((x - wp[q0 + Q_X0]) / wp[q0 + Q_DX]))
-        if 0 <= k < int(wp[q0 + Q_NX]):
-            out += wp[q0 + Q_BINS + k]
+        if 0 <= k < nx:
+            out += wp[base + 1 + k]
     return out
 
 

@@ -74,8 +74,9 @@ class Splitting(Technique):
     name = "splitting"
     geometries = ("halfspace", "slab")  # a lateral importance: the same for every plane face
 
-    def resolve(self, medium, tallies) -> dict:
-        """The parameters for ``medium`` and ``tallies`` (defaults filled in), validated."""
+    def resolve(self, medium, tallies, geometry=None) -> dict:
+        """The parameters for ``medium`` and ``tallies`` (defaults filled in), validated (the same in
+        every geometry: the importance is lateral)."""
         mfp = medium.mean_free_path
         rho0 = mfp if self.rho0 is None else float(self.rho0)
         if self.rho_max is None:
@@ -112,7 +113,7 @@ class Splitting(Technique):
         return {"kappa": kappa, "power": float(self.power), "rho0": rho0, "rho_max": rho_max, "plane": plane,
                 "max_level": _max_level(self.max_level)}
 
-    def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
+    def windows(self, medium, tallies, theta_i: float = 0.0, geometry=None) -> WeightWindows:
         """The weight windows of this configuration for ``medium`` and ``tallies`` (the same at every ``theta_i``)."""
         return lateral_windows(**self.resolve(medium, tallies))
 

@@ -29,7 +29,7 @@ class StoredWindows(Technique):
     name = "stored"
     geometries = ("halfspace", "slab")  # windows as stored: unbiased in any body their mesh covers
 
-    def resolve(self, medium, tallies) -> dict:
+    def resolve(self, medium, tallies, geometry=None) -> dict:
         """Nothing to resolve; ``ValueError`` naming ``window`` when it is not a window whose
         depth-lateral mesh covers the plane tally's bins."""
         ww = self.window
@@ -37,14 +37,14 @@ class StoredWindows(Technique):
             raise ValueError(f"stored window must be a montecarlo.variance.WeightWindows; got {type(ww).__name__}")
         mesh = ww.mesh
         if mesh.kind == "depth_lateral":
-            plane = next((getattr(tallies, n) for n in ("plane_nee", "plane_strip", "plane_sector")
-                          if getattr(tallies, n) is not None), None)
+            name = tallies.plane_tally()
+            plane = None if name is None else getattr(tallies, name)
             if plane is not None and (mesh.x0 > plane.x.start + 1e-12 or mesh.x1 < plane.x.stop - 1e-12):
                 raise ValueError(f"stored window mesh x range [{mesh.x0:g}, {mesh.x1:g}] does not cover the plane "
                                  f"tally's bins [{plane.x.start:g}, {plane.x.stop:g}]")
         return {}
 
-    def windows(self, medium, tallies, theta_i: float = 0.0) -> WeightWindows:
+    def windows(self, medium, tallies, theta_i: float = 0.0, geometry=None) -> WeightWindows:
         self.resolve(medium, tallies)
         return self.window
 

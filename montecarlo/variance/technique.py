@@ -11,8 +11,9 @@ __all__ = ["Technique"]
 
 class Technique:
     """Base of the frozen configuration dataclasses; ``name`` is the technique's registry key,
-    ``geometries`` the geometry kinds (:mod:`bssrdf_ref.geometry`) it serves, and
-    ``geometry_note`` why it serves no other."""
+    ``geometries`` the geometry kinds (:mod:`bssrdf_ref.geometry`) it serves (its ``resolve`` and
+    ``windows`` take the geometry, None: the half-space), and ``geometry_note`` why it serves no
+    other."""
 
     name = ""
     geometries = ("halfspace",)

@@ -41,8 +41,7 @@ at a checkpoint (no absorption, scattering order or next-event score).
 
 The kernel vector (float64): ``[mesh kind, survival ratio, max split, max waiting copies, number
 of cells, max tracks per photon (0: no cap), start of the pilot block (0: no importance tally,
-:mod:`montecarlo.variance.pilot`), checkpoint step in mean free paths (0: windows at collisions
-only), GUIDE_SLOTS guide parameters, MESH_SLOTS mesh
+only), 1 when a reflection at a face meets the window (0: not), GUIDE_SLOTS guide parameters, MESH_SLOTS mesh
 parameters, lower bounds (cells), upper bounds (cells)]``; all zero (kind 0) when no window is
 used. The guide slots (from ``V_GUIDE``: guide kind, then its parameters) belong to a technique
 that biases the walk's directions and free paths (:mod:`montecarlo.variance.dwivedi`); they are
@@ -62,12 +61,12 @@ from ..rng import uniform
 
 __all__ = ["WeightWindows", "WindowGenerator", "apply_window", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
            "V_CELLS", "V_MAX_TRACKS", "MESH_TYPES", "register_mesh", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector",
-           "MESH_KINDS", "V_GUIDE", "GUIDE_SLOTS", "V_PILOT", "V_CHECKPOINT", "valid_checkpoint_step", "CHECKPOINT",
+           "MESH_KINDS", "V_GUIDE", "GUIDE_SLOTS", "V_PILOT", "V_CHECKPOINT", "V_REFLECTIONS", "valid_checkpoint_step", "CHECKPOINT",
            "values_close"]
 
 # kernel vector layout
-V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS, V_MAX_TRACKS, V_PILOT, V_CHECKPOINT = range(8)
-V_GUIDE = 8
+V_KIND, V_SURVIVAL, V_MAX_SPLIT, V_STACK, V_CELLS, V_MAX_TRACKS, V_PILOT, V_CHECKPOINT, V_REFLECTIONS = range(9)
+V_GUIDE = 9
 GUIDE_SLOTS = 4
 V_MESH = V_GUIDE + GUIDE_SLOTS
 MESH_SLOTS = 8
@@ -130,12 +129,16 @@ class WeightWindows:
         Mean free paths (1/σt) of flight after which a photon meets its window again without a
         collision, > 0 (module docstring, "Checkpoints along a flight"); None: windows at
         collisions only.
+    at_reflections : bool
+        A photon reflected at a face meets its window's upper bound there, as at a checkpoint
+        (split, never rouletted; the copies leave along the reflected direction): in a thin slab a
+        photon trapped by total internal reflection crosses many cells between collisions.
     """
 
     _frozen = False
 
     def __init__(self, mesh, lower_bounds, upper_bounds=None, upper_bound_ratio=None, survival_ratio=2.0,
-                 max_split=64, max_stack=4096, max_tracks=None, checkpoint_step=None):
+                 max_split=64, max_stack=4096, max_tracks=None, checkpoint_step=None, at_reflections=False):
         self.mesh = mesh
         self.lower_bounds = lower_bounds
         if (upper_bounds is None) == (upper_bound_ratio is None):
@@ -151,6 +154,9 @@ class WeightWindows:
         self.max_stack = max_stack
         self.max_tracks = max_tracks
         self.checkpoint_step = checkpoint_step
+        if not isinstance(at_reflections, bool):
+            raise ValueError(f"weight windows at_reflections must be True or False; got {at_reflections!r}")
+        self.at_reflections = at_reflections
         self._frozen = True
 
     def __setattr__(self, name, value):
@@ -246,7 +252,8 @@ class WeightWindows:
                 "upper_bounds": [float(v) for v in self.upper_bounds], "survival_ratio": self.survival_ratio,
                 "max_split": self.max_split, "max_stack": self.max_stack,
                 **({} if self.max_tracks is None else {"max_tracks": self.max_tracks}),
-                **({} if self.checkpoint_step is None else {"checkpoint_step": self.checkpoint_step})}
+                **({} if self.checkpoint_step is None else {"checkpoint_step": self.checkpoint_step}),
+                **({"at_reflections": True} if self.at_reflections else {})}
 
     @classmethod
     def from_dict(cls, d: dict, mesh_types: dict | None = None) -> "WeightWindows":
@@ -258,7 +265,16 @@ class WeightWindows:
             raise ValueError(f"weight windows mesh kind must be one of {sorted(mesh_types)}; got {kind!r}")
         return cls(mesh_types[kind].from_dict(d["mesh"]), d["lower_bounds"], upper_bounds=d["upper_bounds"],
                    survival_ratio=d["survival_ratio"], max_split=d["max_split"], max_stack=d["max_stack"],
-                   max_tracks=d.get("max_tracks"), checkpoint_step=d.get("checkpoint_step"))
+                   max_tracks=d.get("max_tracks"), checkpoint_step=d.get("checkpoint_step"),
+                   at_reflections=bool(d.get("at_reflections", False)))
+
+    def with_bounds(self, lower_bounds, upper_bound_ratio: float = 4.0, survival_ratio: float = 2.0) -> "WeightWindows":
+        """These windows (mesh, caps, checkpoints) with other bounds: lower bounds per cell and one
+        upper / lower ratio (how a generator turns an importance into windows)."""
+        return WeightWindows(self.mesh, lower_bounds, upper_bound_ratio=upper_bound_ratio,
+                             survival_ratio=survival_ratio, max_split=self.max_split, max_stack=self.max_stack,
+                             max_tracks=self.max_tracks, checkpoint_step=self.checkpoint_step,
+                             at_reflections=self.at_reflections)
 
     def __eq__(self, other) -> bool:
         return isinstance(other, WeightWindows) and self.to_dict() == other.to_dict()
@@ -275,7 +291,8 @@ class WeightWindows:
             return False
         same = (self.mesh.to_dict() == other.mesh.to_dict() and self.survival_ratio == other.survival_ratio
                 and self.max_split == other.max_split and self.max_stack == other.max_stack
-                and self.max_tracks == other.max_tracks and values_close(self.checkpoint_step, other.checkpoint_step, rtol))
+                and self.max_tracks == other.max_tracks and self.at_reflections == other.at_reflections
+                and values_close(self.checkpoint_step, other.checkpoint_step, rtol))
         return bool(same and np.allclose(self.lower_bounds, other.lower_bounds, rtol=rtol, atol=0.0)
                     and np.allclose(self.upper_bounds, other.upper_bounds, rtol=rtol, atol=0.0))
 
@@ -299,6 +316,7 @@ class WeightWindows:
         v[V_CELLS] = n
         v[V_MAX_TRACKS] = 0 if self.max_tracks is None else self.max_tracks
         v[V_CHECKPOINT] = 0 if self.checkpoint_step is None else self.checkpoint_step
+        v[V_REFLECTIONS] = 1.0 if self.at_reflections else 0.0
         par = self.mesh.parameters()
         v[V_MESH:V_MESH + len(par)] = par
         v[V_HEADER:V_HEADER + n] = self.lower_bounds

@@ -31,7 +31,7 @@ from profiles.tolerances import (ALPHA_PAIR, MUTATIONS, Measured, Mutant, builti
                                  in_domain, measure_pair, records, tolerances)
 
 TOL = tolerances()
-STORED = profiles.stored()
+STORED = profiles.stored(geometry="halfspace")  # the models' records are the half-space's
 CAT = profiles.scenes()
 RECORDS = records()
 MODELS = [m.name for m in builtin_models()]
@@ -65,7 +65,7 @@ def _subset(per_regime=2):
 
 def test_references_are_stored():
     """The committed store covers the whole catalogue (make references)."""
-    missing = sorted(set(profiles.scene_names()) - set(STORED))
+    missing = sorted(set(profiles.scene_names()) - set(profiles.stored()))
     assert not missing, f"{len(missing)} scenes have no up-to-date stored reference, e.g. {missing[:3]}"
 
 
