@@ -506,13 +506,17 @@ def target_status(target: Target, tallies, values: dict, total: tuple[float, flo
 
 
 def counted_sides(target: Target, tallies, values: dict) -> set[str]:
-    """The sides (``reflect``, ``transmit``) that have a bin the target counts: a face whose signal
-    stays below the floor everywhere in range (the bottom of a thick slab) holds neither its bins
-    nor its total to the target."""
-    out = set()
-    for name, (v, _, _) in values.items():
+    """The sides the target holds: the top face's (``reflect``) always, and the bottom face's of a
+    slab (``transmit``) when one of its bins in range is measured (relative standard error below
+    :data:`_MEASURED`) at or above the floor. A face whose signal stays below the floor (the bottom
+    of a thick absorbing slab, 1e-9 behind 16 mean free paths at α' = 0.5) holds neither its bins
+    nor its total to the target, however a noisy bin of it happens to read."""
+    out = {"reflect"}
+    for name, (v, e, _) in values.items():
         d = bin_distances(tallies, name)
-        if np.any((v >= target.floor) & (d >= target.r_min) & (d <= target.r_max)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            measured = (v >= target.floor) & (e < _MEASURED * v)
+        if np.any(measured & (d >= target.r_min) & (d <= target.r_max)):
             out.add(split_name(name)[1])
     return out
 

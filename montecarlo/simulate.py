@@ -258,8 +258,9 @@ class TargetRule:
         """The target's status; :class:`~montecarlo.precision.NoBinsCounted` when no bin can ever
         count (the floor above every bin the target would count)."""
         values = _target_values(plan, sums, n_b)
-        total = _worst_total(plan, sums, n_b, counted_sides(self.target, plan.tallies, values))
-        self.status = target_status(self.target, plan.tallies, values, total=total)
+        sides = counted_sides(self.target, plan.tallies, values)
+        values = {t: v for t, v in values.items() if split_name(t)[1] in sides}
+        self.status = target_status(self.target, plan.tallies, values, total=_worst_total(plan, sums, n_b, sides))
         why = floor_out_of_reach(self.target, plan.tallies, values) if self.status.counted == 0 else None
         if why:
             raise NoBinsCounted(why, self.target.floor, max(float(np.max(v[0])) for v in values.values()))

@@ -80,7 +80,7 @@ from .dwivedi import DwivediWalk
 from .pilot import PilotWindows
 from .splitting import Splitting
 from .stored import StoredWindows
-from .windows import GUIDE_SLOTS, V_GUIDE, WeightWindows, WindowGenerator, off_vector
+from .windows import WeightWindows, WindowGenerator, off_vector
 
 __all__ = ["TECHNIQUES", "Splitting", "AdjointWindows", "DwivediWalk", "PilotWindows", "StoredWindows", "WeightWindows",
            "WindowGenerator", "configuration", "record", "prepare", "setup", "serves", "shapes", "window_arrays", "window_stats",
@@ -145,13 +145,8 @@ def serves(cfg, geometry) -> None:
 def kernel_vector(cfg, params: dict, ww) -> np.ndarray:
     """The kernel window vector of a technique's first round: its windows', and the guide slots
     and per-cell guide data of a technique with a ``guide`` (:mod:`~montecarlo.variance.dwivedi`)."""
-    vec = off_vector() if ww is None else ww.vector()
     guide = getattr(cfg, "guide", None)
-    if guide is not None:
-        slots, cells = guide(params, ww)
-        vec[V_GUIDE:V_GUIDE + GUIDE_SLOTS] = slots
-        vec = np.concatenate([vec, cells])
-    return vec
+    return windows.kernel_window_vector(ww, None if guide is None else guide(params, ww))
 
 
 def prepare(variance, medium, tallies, theta_i: float = 0.0, geometry=None) -> tuple[dict | None, np.ndarray]:

@@ -71,7 +71,7 @@ from numba import njit
 from ..tallies import tally_name
 from .adjoint import AdjointWindows, DepthLateral
 from .technique import Technique
-from .windows import CHECKPOINT, V_PILOT, WeightWindows, WindowGenerator
+from .windows import CHECKPOINT, V_PILOT, WeightWindows, WindowGenerator, kernel_window_vector
 
 __all__ = ["PilotWindows", "PilotHook", "pilot_windows", "exit_importance", "close_visits", "importance_on",
            "VISITS", "TECHNIQUE"]
@@ -209,9 +209,7 @@ class PilotHook:
 
     def with_importance_tally(self, windows: WeightWindows, sums: dict, photons: float) -> np.ndarray:
         """The kernel vector of ``windows`` with the pilot block appended (the importance tally on)."""
-        vec = windows.vector()
-        vec[V_PILOT] = vec.shape[0]
-        return np.concatenate([vec, self.score_weights(sums, photons)])
+        return kernel_window_vector(windows, pilot=self.score_weights(sums, photons))
 
     def score_weights(self, sums: dict, photons: float) -> np.ndarray:
         """The pilot block (module docstring) from the per-batch sums of the rounds so far."""

@@ -59,7 +59,7 @@ from numba import njit
 
 from ..rng import uniform
 
-__all__ = ["WeightWindows", "WindowGenerator", "apply_window", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
+__all__ = ["WeightWindows", "WindowGenerator", "apply_window", "kernel_window_vector", "V_KIND", "V_SURVIVAL", "V_MAX_SPLIT", "V_STACK",
            "V_CELLS", "V_MAX_TRACKS", "MESH_TYPES", "register_mesh", "V_MESH", "MESH_SLOTS", "V_HEADER", "off_vector",
            "MESH_KINDS", "V_GUIDE", "GUIDE_SLOTS", "V_PILOT", "V_CHECKPOINT", "V_REFLECTIONS", "valid_checkpoint_step", "CHECKPOINT",
            "values_close"]
@@ -95,6 +95,22 @@ def register_mesh(cls):
 def off_vector() -> np.ndarray:
     """The kernel vector of a run without weight windows."""
     return np.zeros(V_HEADER)
+
+
+def kernel_window_vector(windows=None, guide=None, pilot=None) -> np.ndarray:
+    """The whole kernel vector of a round, assembled in one place: the windows' (:meth:`WeightWindows.vector`,
+    or :func:`off_vector` for None), the guide's slots and per-cell data (``guide`` = (slots, cells),
+    :mod:`montecarlo.variance.dwivedi`) after the bounds, then the pilot block
+    (:mod:`montecarlo.variance.pilot`), whose start the header's ``V_PILOT`` records."""
+    vec = off_vector() if windows is None else windows.vector()
+    if guide is not None:
+        slots, cells = guide
+        vec[V_GUIDE:V_GUIDE + GUIDE_SLOTS] = slots
+        vec = np.concatenate([vec, cells])
+    if pilot is not None:
+        vec[V_PILOT] = vec.shape[0]
+        vec = np.concatenate([vec, pilot])
+    return vec
 
 
 class WeightWindows:
