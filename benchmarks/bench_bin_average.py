@@ -21,7 +21,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 import profiles  # noqa: E402
-from bssrdf_ref.models import DomainWarning, all_models  # noqa: E402
+from bssrdf_ref.models import DomainWarning, all_models, same_on_halfspace  # noqa: E402
 from bench_models import best_time as best  # noqa: E402  (benchmarks/ is the script's folder)
 from profiles.tolerances import in_domain  # noqa: E402
 
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     warnings.simplefilter("ignore", DomainWarning)
     print(f"{'model':24s} {'scenes':>6s} {'fixed s':>8s} {'adaptive s':>10s} {'ratio':>6s} {'evals/scene':>11s} "
           f"{'evals/s':>9s}")
-    for m in all_models():
+    for m in [m for m in all_models() if same_on_halfspace(m.name) is None]:  # the half-space's own
         mine = [r for r in refs if in_domain(m, r.scene)]
         for r in mine[:2]:
             profiles.model_curve(m, r)  # compile, warm caches

@@ -24,7 +24,7 @@ import warnings
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from bssrdf_ref import Medium  # noqa: E402
-from bssrdf_ref.models import all_models  # noqa: E402
+from bssrdf_ref.models import all_models, same_on_halfspace  # noqa: E402
 from bssrdf_ref.render import Frame, Light  # noqa: E402
 from bssrdf_ref.render.efficiency import efficiency  # noqa: E402
 
@@ -44,7 +44,7 @@ def main() -> None:
           f"N={args.samples} samples/frame, {args.frames} frames each (alternated)")
     print(f"{'model':24s} {'pairs/s RC off':>15s} {'pairs/s RC on':>14s} {'ratio':>6s} {'accept':>7s} "
           f"{'evals/s on':>11s} {'FOM on/off':>10s}")
-    for model in all_models():
+    for model in [m for m in all_models() if same_on_halfspace(m.name) is None]:  # the half-space's own
         c = efficiency(model, medium, light, frame, args.samples, args.frames, seed=1)
         on, off = c[True], c[False]
         print(f"{model.name:24s} {off.pairs_per_second:15.3e} {on.pairs_per_second:14.3e} "

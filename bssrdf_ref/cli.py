@@ -221,7 +221,8 @@ def _cmd_models(args) -> int:
         m = model_card(name)
         kind = "directional" if m.directional else "radial"
         total = "closed-form total" if m.has_total else "no closed-form total"
-        print(f"{name:24s} {kind:11s} orders={m.orders:8s} {total:22s} {m.reference}"
+        where = "+".join(m.geometries)
+        print(f"{name:24s} {kind:11s} orders={m.orders:8s} {where:14s} {total:22s} {m.reference}"
               + ("  [plug-in]" if is_plugin(name) else ""))
     return 0
 

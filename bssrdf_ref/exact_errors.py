@@ -17,11 +17,11 @@ from functools import lru_cache
 from .adding_doubling import total_reflectance
 from .integrate import plane_integral
 from .medium import Medium
-from .models import builtin_model_names, get_model
+from .models import builtin_model_names, get_model, same_on_halfspace
 from .models.exact_halfspace import exact_total
 from .numtext import signed
 
-__all__ = ["ExactComparison", "model_total", "reference_totals", "compare_with_exact", "compare_with_reference",
+__all__ = ["ExactComparison", "halfspace_names", "model_total", "reference_totals", "compare_with_exact", "compare_with_reference",
            "markdown_table", "markdown_error_matrix"]
 
 
@@ -52,6 +52,12 @@ class ExactComparison:
     def error_same_orders(self) -> float:
         """Relative error against the exact value of the model's own orders."""
         return self.total / self.exact_same_orders - 1.0
+
+
+def halfspace_names() -> list[str]:
+    """The built-in models with a half-space curve of their own (the multipole, the standard
+    dipole there, left out)."""
+    return [n for n in builtin_model_names() if same_on_halfspace(n) is None]
 
 
 def model_total(name: str, medium: Medium, theta_i: float = 0.0) -> float:
@@ -99,8 +105,9 @@ def markdown_table(rows: list[ExactComparison]) -> str:
 
 def markdown_error_matrix(cases: list[tuple[str, Medium]], theta_i: float = 0.0) -> str:
     """One row per labelled medium: η, α, the exact all-orders total, its first-order share, and
-    every built-in model's relative error against the all-orders total (%)."""
-    names = builtin_model_names()
+    every built-in model's relative error against the all-orders total (%), a model that is another
+    on the half-space (:func:`bssrdf_ref.models.same_on_halfspace`) left out."""
+    names = halfspace_names()
     out = ["| case | η | α | exact total | first-order share | " + " | ".join(names) + " |",
            "|---|---|---|---|---|" + "---|" * len(names)]
     for label, medium in cases:

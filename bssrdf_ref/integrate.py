@@ -44,15 +44,22 @@ def radial_nodes(medium: Medium, panels: int = 240, order: int = 24):
 
 
 def plane_integral(model, medium: Medium, theta_i: float = 0.0, azimuth_panels: int = 32,
-                   azimuth_order: int = 16) -> float:
+                   azimuth_order: int = 16, geometry=None, side: str = "reflect") -> float:
     """∫∫ Rd(x, y) dx dy of ``model`` by quadrature.
 
     Radial models use 2 pi ∫ Rd(r) r dr; directional models integrate in polar coordinates
-    about the entry point, 2 ∫_0^pi ∫_0^∞ Rd(r cos phi, r sin phi) r dr dphi.
+    about the entry point, 2 ∫_0^pi ∫_0^∞ Rd(r cos phi, r sin phi) r dr dphi. With a ``geometry``
+    (:mod:`bssrdf_ref.geometry`) the integrand is ``model.exitance`` on its ``side``: a slab's
+    transmittance integrates over the bottom face.
     """
     r, wr = radial_nodes(medium)
+    if geometry is not None:
+        def rd(m, x, y, t):
+            return model.exitance(m, x, y, t, geometry, side)
+    else:
+        rd = model.rd
     if not model.directional:
-        return float(2.0 * math.pi * np.sum(wr * r * model.rd(medium, r, 0.0, theta_i)))
+        return float(2.0 * math.pi * np.sum(wr * r * rd(medium, r, 0.0, theta_i)))
     phi, wphi = gauss_panels(np.linspace(0.0, math.pi, azimuth_panels + 1), azimuth_order)
     rw = wr * r
     cos = np.array([math.cos(v) for v in phi])[:, None]  # math's, as one ring at a time would use
@@ -61,7 +68,7 @@ def plane_integral(model, medium: Medium, theta_i: float = 0.0, azimuth_panels: 
     total = 0.0
     for i in range(0, phi.size, step):
         blk = slice(i, i + step)
-        ring_sums = np.sum(rw * model.rd(medium, r * cos[blk], r * sin[blk], theta_i), axis=-1)
+        ring_sums = np.sum(rw * rd(medium, r * cos[blk], r * sin[blk], theta_i), axis=-1)
         for w, s in zip(wphi[i:i + step], ring_sums):  # the rings in order, as one ring at a time would add them
             total += w * s
     return float(2.0 * total)

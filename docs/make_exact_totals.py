@@ -1,5 +1,5 @@
 """Write docs/exact-totals.md: every built-in model's total against the exact half-space totals
-(plug-in models are not in the page).
+(plug-in models are not in the page, nor the multipole, which is the standard dipole there).
 
 η = 1, g = 0: Chandrasekhar (bssrdf_ref.models.exact_halfspace). η = 1.3 and the Jensen et al.
 2001 materials: adding-doubling (bssrdf_ref.adding_doubling, needs iadpython). ``render()`` is the
@@ -9,9 +9,9 @@ page; tests/test_exact_errors.py checks that the committed page equals it.
 from pathlib import Path
 
 from bssrdf_ref import Medium
-from bssrdf_ref.exact_errors import compare_with_exact, compare_with_reference, markdown_error_matrix, markdown_table
+from bssrdf_ref.exact_errors import (compare_with_exact, compare_with_reference, halfspace_names, markdown_error_matrix,
+                                     markdown_table)
 from bssrdf_ref.materials import CHANNELS, JENSEN_2001
-from bssrdf_ref.models import builtin_model_names
 
 PATH = Path(__file__).with_name("exact-totals.md")
 ALPHAS = [0.1, 0.3, 0.5, 0.7, 0.9, 0.95, 0.99, 0.999]
@@ -68,11 +68,11 @@ def render() -> str:
     """The whole page, from the models and the exact references."""
     parts = [HEADER]
     for theta in (0.0, 45.0, 60.0):
-        rows = [compare_with_exact(n, a, theta) for n in builtin_model_names() for a in ALPHAS]
+        rows = [compare_with_exact(n, a, theta) for n in halfspace_names() for a in ALPHAS]
         parts.append(f"## θi = {theta:g}°\n\n" + markdown_table(rows) + "\n")
     parts.append(MISMATCHED)
     media = [Medium(sigma_s=a, sigma_a=1.0 - a, eta=ETA_MISMATCHED) for a in ALPHAS_MISMATCHED]
-    rows = [compare_with_reference(n, m) for n in builtin_model_names() for m in media]
+    rows = [compare_with_reference(n, m) for n in halfspace_names() for m in media]
     parts.append(f"## η = {ETA_MISMATCHED:g}, g = 0, θi = 0°\n\n" + markdown_table(rows) + "\n")
     cases = [(f"{name} {ch.upper()}", Medium.from_material(name, ch)) for name in JENSEN_2001 for ch in CHANNELS]
     parts.append("## Jensen et al. 2001 materials (g = 0, their η, θi = 0°): error against the exact total\n\n"

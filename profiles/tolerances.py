@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from bssrdf_ref.models import DomainWarning, Model, builtin_model_names, get_model
+from bssrdf_ref.models import DomainWarning, Model, builtin_model_names, get_model, same_on_halfspace
 from montecarlo.precision import batch_covariance, correlation_of
 
 from .catalogue import scenes
@@ -275,8 +275,10 @@ def check(model, ref: Reference, rec: Record | None, m: Measured | None = None) 
 
 
 def builtin_models() -> list[Model]:
-    """The built-in models (plug-ins are not recorded)."""
-    return [get_model(n) for n in builtin_model_names()]
+    """The built-in models recorded on the catalogue's scenes, all half-spaces: plug-ins are not
+    recorded, nor a model whose half-space curve is another's (the multipole, the standard
+    dipole there: :func:`bssrdf_ref.models.same_on_halfspace`)."""
+    return [get_model(n) for n in builtin_model_names() if same_on_halfspace(n) is None]
 
 
 def measure(data_dir: Path | str = DATA_DIR, models=None) -> dict[tuple[str, str], Record]:

@@ -26,7 +26,7 @@ from ..plugins import group_entry_points, package_of
 from .base import DomainWarning, Model, RadialModel
 
 __all__ = ["Model", "RadialModel", "DomainWarning", "PluginWarning", "ENTRY_POINT_GROUP", "get_model",
-           "model_names", "builtin_model_names", "all_models", "is_plugin", "reload_plugins"]
+           "model_names", "builtin_model_names", "all_models", "is_plugin", "reload_plugins", "same_on_halfspace"]
 
 ENTRY_POINT_GROUP = "bssrdf_ref.models"
 
@@ -39,7 +39,13 @@ _REGISTRY = {
     "directional-dipole": "directional_dipole",
     "burley": "burley",
     "single-scattering": "single_scattering",
+    "multipole": "multipole",
 }
+
+#: built-in models whose half-space curve *is* another built-in model's, by construction (the same
+#: code): the multipole of a slab is the standard dipole on the half-space. Half-space tables,
+#: records and benchmarks list the other model only (:func:`same_on_halfspace`).
+_SAME_ON_HALFSPACE = {"multipole": "standard-dipole"}
 
 
 class PluginWarning(UserWarning):
@@ -107,6 +113,12 @@ def is_plugin(name: str) -> bool:
     """True when ``name`` is a plug-in model (registered through the entry-point group)."""
     key = _key(name)
     return key not in _REGISTRY and key in _plugins()
+
+
+def same_on_halfspace(name: str) -> str | None:
+    """The registered model whose half-space curve model ``name``'s is, when that is another
+    model's by construction (``"multipole"`` -> ``"standard-dipole"``); None otherwise."""
+    return _SAME_ON_HALFSPACE.get(_key(name))
 
 
 def get_model(name: str) -> Model:

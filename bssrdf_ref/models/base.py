@@ -92,6 +92,7 @@ class Model:
         theta_i = check_theta_i(theta_i)
         xa, ya = as_float_arrays(x, y)
         self._warn_domain(medium, theta_i)
+        self._warn_geometry(g, medium)
         return np.asarray(self._exitance_on(medium, xa, ya, theta_i, g, side), dtype=np.float64)
 
     def supports(self, geometry=None, side: str = "reflect") -> bool:
@@ -117,6 +118,7 @@ class Model:
         self._check_medium(medium)
         theta_i = check_theta_i(theta_i)
         self._warn_domain(medium, theta_i)
+        self._warn_geometry(g, medium)
         return float(self._total_on(medium, theta_i, g, side))
 
     def has_total_on(self, geometry=None) -> bool:
@@ -169,16 +171,18 @@ class Model:
         for issue in self.domain_issues(medium, theta_i):
             warnings.warn(f"{self.name}: {issue}", DomainWarning, stacklevel=3)
 
-    def geometry_issues(self, geometry=None) -> list[str]:
-        """Why ``geometry`` lies outside the model's derivation; empty when the model covers it."""
+    def geometry_issues(self, geometry=None, medium: Medium | None = None) -> list[str]:
+        """Why ``geometry`` lies outside the model's derivation; empty when the model covers it. A
+        model derived for ``geometry`` may name, given the ``medium``, where its own derivation
+        fails there (a slab too thin for it)."""
         g = as_geometry(geometry)
         if g.kind in self.geometries:
             return []
         return [f"a half-space model on a {g.describe()}: its reflectance ignores the {g.kind}'s "
                 f"{'thickness' if g.kind == 'slab' else 'shape'}, and it has no transmittance"]
 
-    def _warn_geometry(self, geometry):
-        for issue in self.geometry_issues(geometry):
+    def _warn_geometry(self, geometry, medium=None):
+        for issue in self.geometry_issues(geometry, medium):
             warnings.warn(f"{self.name}: {issue}", DomainWarning, stacklevel=4)
 
     def _check_geometry(self, geometry, side):

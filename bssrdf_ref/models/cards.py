@@ -1,8 +1,8 @@
 """What ``bssrdf-ref models`` lists about each model, without importing the model modules.
 
 A built-in model's module compiles numba kernels and loads scipy when imported (a second or
-more); its card (name, label, reference, orders, directional, whether it has a closed-form total)
-is read from the module's source instead: the class of ``MODEL = SomeModel()``, its literal class
+more); its card (name, label, reference, orders, directional, the geometries it is derived for,
+whether it has a closed-form total) is read from the module's source instead: the class of ``MODEL = SomeModel()``, its literal class
 attributes, and whether it defines ``_total``. Where the source does not say (an attribute that
 is computed, a class that inherits from another model), the module is imported and the model
 asked. Plug-ins are asked directly (they are loaded to be listed).
@@ -12,6 +12,8 @@ Examples
 >>> card = model_card("standard-dipole")
 >>> card.name, card.directional, card.orders, card.has_total
 ('standard-dipole', False, 'multiple', True)
+>>> model_card("multipole").geometries
+('halfspace', 'slab')
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from typing import NamedTuple
 
 __all__ = ["ModelCard", "model_card", "card_of"]
 
-_FIELDS = ("label", "reference", "orders", "directional")
+_FIELDS = ("label", "reference", "orders", "directional", "geometries")
 _BASES = {"Model", "RadialModel"}  # bases whose defaults are known: Model's class attributes
 
 
@@ -36,12 +38,13 @@ class ModelCard(NamedTuple):
     orders: str
     directional: bool
     has_total: bool
+    geometries: tuple = ("halfspace",)
 
 
 def card_of(model) -> ModelCard:
     """The card of a loaded model."""
     return ModelCard(model.name, model.label, model.reference, model.orders, bool(model.directional),
-                     bool(model.has_total))
+                     bool(model.has_total), tuple(model.geometries))
 
 
 def _class_of_model(tree: ast.Module) -> str | None:
@@ -83,7 +86,8 @@ def _card_from_source(name: str, module: str) -> ModelCard | None:
                 found["name"] = name  # set in __init__ (Burley's configurations): the registry name
     if found["name"] != name:
         return None
-    return ModelCard(name, found["label"], found["reference"], found["orders"], bool(found["directional"]), has_total)
+    return ModelCard(name, found["label"], found["reference"], found["orders"], bool(found["directional"]), has_total,
+                     tuple(found["geometries"]))
 
 
 @lru_cache(maxsize=None)

@@ -16,6 +16,10 @@ with
                      + z_v (1 + sigma_tr d_v) e^{-sigma_tr d_v} / d_v^3] / (4 pi),
 d_r = sqrt(r^2 + z_r^2), d_v = sqrt(r^2 + z_v^2).
 The standard dipole of Jensen et al. 2001 (eq. 4) is the flux term alone (C_phi = 0, C_E = 1).
+The flux term is linear in each pole's height and its distance depends on the height squared, so
+signed heights are accepted: a positive source at signed depth zeta_r and a negative one at signed
+depth zeta_v below the surface (either may lie above it) is ``z_real = zeta_r``,
+``z_virtual = -zeta_v`` (the multipole of a slab sums such pairs: :mod:`bssrdf_ref.models.multipole`).
 """
 
 from __future__ import annotations
