@@ -1,4 +1,6 @@
-"""Exact first-order (single) scattering of the pencil beam in a half-space (DESIGN §1).
+"""Exact first-order (single) scattering of the pencil beam in a half-space (DESIGN §1), and in
+a slab (:mod:`bssrdf_ref.models.single_scattering_slab`: the same integral over every reflected
+stretch of the beam and every internally reflected path out, by images in the two faces).
 
 The beam (unit power) hits the origin at θi, enters with the Fresnel transmittance T12(θi) and
 travels along the refracted direction ω12 = (s, 0, -c), s = sin θt, c = cos θt. At distance t
@@ -89,70 +91,16 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy import integrate, special
+from scipy import integrate
 
 from ..fresnel import entry_transmittance, refracted_direction
 from ..medium import Medium
 from .base import Model
+from .first_order import (_DE, _INV_4PI, _L, _ORDER, _W, _W1, R_FLOOR, _azimuthal_hg, _clamp_point,  # noqa: F401
+                          _gauss_legendre, _hg_backward, _t21_inside)
+from .single_scattering_slab import slab_first_order_exitance, slab_first_order_total
 
 __all__ = ["SingleScattering", "MODEL", "R_FLOOR", "first_order_exitance"]
-
-#: points closer than this many mean free paths (1/sigma_t) to the entry point are moved out to it
-R_FLOOR = 1e-9
-
-_INV_4PI = 1.0 / (4.0 * math.pi)
-
-# quadrature defaults (see module docstring)
-_ORDER = 16
-_W = 5.0  # max panel width in u
-_W1 = 2.5  # max width of the first (sqrt-mapped) panel under total internal reflection
-_DE = 24.0  # max variation of the attenuation exponent sigma_t (t + d) per panel
-_L = 20.0  # the range ends where sigma_t (t + d) exceeds its value at t_lo by this much
-
-
-@njit(cache=True)
-def _t21_inside(mu, eta):
-    """Fresnel transmittance 1 - F_r(mu; 1/eta) for light inside (index eta) leaving the medium.
-
-    Written as T = 2 η μ ct [1/(η μ + ct)² + 1/(μ + η ct)²], ct the cosine outside, so that it
-    goes to 0 without cancellation at the critical angle; 0 under total internal reflection.
-    """
-    if mu <= 0.0:
-        return 0.0
-    if mu > 1.0:
-        mu = 1.0
-    ct2 = 1.0 - eta * eta * (1.0 - mu * mu)
-    if ct2 <= 0.0:
-        return 0.0
-    ct = math.sqrt(ct2)
-    b1 = eta * mu + ct
-    b2 = mu + eta * ct
-    b1s = b1 * b1
-    b2s = b2 * b2
-    return 2.0 * eta * mu * ct * (b1s + b2s) / (b1s * b2s)
-
-
-@njit(cache=True)
-def _hg_backward(eu, g):
-    """HG phase function at cos θ = -tanh(u), given e^u.
-
-    1 + g² - 2 g cos θ = (1 - g)² + 2 g (1 + tanh u), with 1 + tanh u = 2 e^{2u}/(1 + e^{2u}),
-    which keeps the forward peak (u -> -inf) free of cancellation.
-    """
-    e2 = eu * eu
-    b = (1.0 - g) * (1.0 - g) + 4.0 * g * e2 / (1.0 + e2)
-    return (1.0 - g * g) * _INV_4PI / (b * math.sqrt(b))
-
-
-@njit(cache=True)
-def _clamp_point(x, y, r_floor):
-    r2 = x * x + y * y
-    if r2 >= r_floor * r_floor:
-        return x, y
-    if r2 == 0.0:
-        return r_floor, 0.0
-    f = r_floor / math.sqrt(r2)
-    return x * f, y * f
 
 
 @njit(cache=True)
@@ -226,11 +174,6 @@ def _ss_kernel(x, y, s, c, sigma_s, sigma_t, g, eta, r_floor, xg, wg, w_max, w1_
     return out
 
 
-def _gauss_legendre(order: int):
-    xg, wg = np.polynomial.legendre.leggauss(int(order))
-    return np.ascontiguousarray(xg), np.ascontiguousarray(wg)
-
-
 def first_order_exitance(medium: Medium, x: np.ndarray, y: np.ndarray, theta_i: float,
                          order: int = _ORDER) -> np.ndarray:
     """Integral (1) per unit power *entering* the medium (i.e. without T12), on float arrays.
@@ -253,17 +196,6 @@ def first_order_exitance(medium: Medium, x: np.ndarray, y: np.ndarray, theta_i: 
     _ss_kernel(xf, yf, s, c, medium.sigma_s, medium.sigma_t, medium.g, medium.eta, r_floor, xg, wg,
                _W, _W1, _DE, _L, out)
     return out.reshape(shape)
-
-
-def _azimuthal_hg(mu, s, c, g):
-    """Φ(μ) = ∫_0^{2π} p(s sqrt(1-μ²) cos φ - c μ) dφ in closed form (complete elliptic integral)."""
-    mu = np.asarray(mu, dtype=np.float64)
-    if g == 0.0:
-        return np.full_like(mu, 0.5)
-    a = 1.0 + g * g + 2.0 * g * c * mu
-    b = np.abs(2.0 * g * s * np.sqrt(np.clip(1.0 - mu * mu, 0.0, None)))
-    m = 2.0 * b / (a + b)
-    return (1.0 - g * g) / (4.0 * math.pi) * 4.0 * special.ellipe(m) / ((a - b) * np.sqrt(a + b))
 
 
 def first_order_total(medium: Medium, theta_i: float) -> float:
@@ -294,7 +226,8 @@ class SingleScattering(Model):
     """Exact first-order scattering of the oblique pencil beam, HG phase, Fresnel in and out.
 
     ``order`` is the Gauss-Legendre order per panel (default 16); see the module docstring for
-    the equation, the r -> 0 behaviour and the quadrature.
+    the equation, the r -> 0 behaviour and the quadrature, and
+    :mod:`bssrdf_ref.models.single_scattering_slab` for a slab's faces.
     """
 
     name = "single-scattering"
@@ -302,6 +235,7 @@ class SingleScattering(Model):
     reference = "first-order RTE solution (Hanrahan & Krueger 1993; Jensen et al. 2001 L^(1)), exit-integrated"
     orders = "single"
     directional = True
+    geometries = ("halfspace", "slab")
 
     def __init__(self, order: int = _ORDER):
         self.order = int(order)
@@ -317,6 +251,18 @@ class SingleScattering(Model):
         if t12 <= 0.0:
             return 0.0
         return t12 * first_order_total(medium, theta_i)
+
+    def _exitance_on(self, medium, x, y, theta_i, geometry, side):
+        t12 = entry_transmittance(theta_i, medium.eta)
+        if t12 <= 0.0:
+            return np.zeros(np.broadcast(x, y).shape)
+        return t12 * slab_first_order_exitance(medium, geometry, side, x, y, theta_i, self.order)
+
+    def _total_on(self, medium, theta_i, geometry, side):
+        t12 = entry_transmittance(theta_i, medium.eta)
+        if t12 <= 0.0:
+            return 0.0
+        return t12 * slab_first_order_total(medium, geometry, side, theta_i)
 
 
 MODEL = SingleScattering()
