@@ -69,7 +69,7 @@ def _runs(mask: np.ndarray, edges: np.ndarray) -> tuple[tuple[float, float], ...
 
 def compare(curve, reference: Reference, total: float | None = None, x_range=(0.5, 16.0),
             max_rel_stderr: float = 0.05, seconds: float | None = None, order: str = "all",
-            curve_bins=None, covered=None) -> Comparison:
+            curve_bins=None, covered=None, side: str = "reflect") -> Comparison:
     """Metrics of ``curve`` (values on ``reference.x``) against ``reference``.
 
     ``x_range`` is in mean free paths 1/σt' of the scene's medium. ``total`` is the curve's
@@ -79,7 +79,8 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
     curve itself is not good enough (a measured curve's own standard error). ``covered``, a
     boolean per bin, says which bins the curve reaches across whole (a tabulated curve's x range):
     the others are not compared, and those the reference's rule would compare are listed in
-    :attr:`Comparison.left_out` and :attr:`Comparison.left_out_ranges`.
+    :attr:`Comparison.left_out` and :attr:`Comparison.left_out_ranges`. ``side`` is the face of a
+    slab reference (``"reflect"``, ``"transmit"``) the curve is held against.
 
     Examples
     --------
@@ -89,7 +90,7 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
     >>> c.bins_left_out, c.left_out_ranges
     (16, ((7.75, 15.75),))
     """
-    x, rd, err = reference.profile(order)
+    x, rd, err = reference.profile(order, side)
     curve = np.asarray(curve, dtype=float)
     if curve.shape != rd.shape:
         raise ValueError(f"curve must have one value per reference bin ({rd.size}); got shape {curve.shape}")
@@ -98,7 +99,7 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
     with np.errstate(divide="ignore", invalid="ignore"):
         rel_se = np.where(rd > 0, err / rd, np.inf)
         rel = (curve - rd) / rd
-    flagged = reference.heavy_tail(order)
+    flagged = reference.heavy_tail(order, side)
     use = (ax >= x_range[0]) & (ax <= x_range[1]) & (rel_se < max_rel_stderr) & ~flagged
     left_out, ranges = None, ()
     if covered is not None:
@@ -117,37 +118,48 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
         mx, rms = float(np.max(np.abs(rel[use]))), float(np.sqrt(np.mean(rel[use] ** 2)))
     else:
         mx = rms = float("nan")
-    terr = None if total is None else float(total / reference.result.total(order)[0] - 1.0)
+    terr = None if total is None else float(total / reference.result.total(order, side)[0] - 1.0)
     return Comparison(mx, rms, terr, int(use.sum()), tuple(x_range), rel, seconds,
                       tuple(float(v) for v in x[bad]), left_out, ranges)
 
 
 def model_bin_averages(model, reference: Reference, order: str | None = None, rtol: float = RTOL,
-                       se_frac: float = SE_FRAC) -> BinAverages:
+                       se_frac: float = SE_FRAC, side: str = "reflect") -> BinAverages:
     """Bin averages of ``model``'s Rd over the reference's rectangles (x bin × strip), each to
     max(``rtol`` relative, ``se_frac`` of the reference's standard error of the bin), by
     :func:`profiles.bin_average.bin_averages`. ``order`` is the reference view whose standard
     errors set the tolerance (default :func:`reference_order` of the model, ``"all"`` for an
-    object without ``orders``)."""
+    object without ``orders``). On a slab reference the model's exitance on ``side`` of the
+    scene's geometry (``Model.exitance``)."""
     sc = reference.scene
     order = order or (reference_order(model) if hasattr(model, "orders") else "all")
-    _, _, err = reference.profile(order)
-    return bin_averages(lambda x, y: model.rd(sc.medium, x, y, sc.theta_i), reference.x_edges,
-                        0.5 * reference.strip_width, stderr=err, rtol=rtol, se_frac=se_frac)
+    _, _, err = reference.profile(order, side)
+    if sc.geometry.kind == "halfspace":
+        def f(x, y):
+            return model.rd(sc.medium, x, y, sc.theta_i)
+    else:
+        def f(x, y):
+            return model.exitance(sc.medium, x, y, sc.theta_i, sc.geometry, side)
+    return bin_averages(f, reference.x_edges, 0.5 * reference.strip_width, stderr=err, rtol=rtol, se_frac=se_frac)
 
 
 def model_curve(model, reference: Reference, order: str | None = None, rtol: float = RTOL,
-                se_frac: float = SE_FRAC) -> np.ndarray:
+                se_frac: float = SE_FRAC, side: str = "reflect") -> np.ndarray:
     """The values of :func:`model_bin_averages`: one converged bin average per reference bin."""
-    return model_bin_averages(model, reference, order, rtol, se_frac).values
+    return model_bin_averages(model, reference, order, rtol, se_frac, side).values
 
 
-def model_total(model, reference: Reference) -> float:
-    """The model's total for the scene: closed form where it has one, else the plane integral."""
+def model_total(model, reference: Reference, side: str = "reflect") -> float:
+    """The model's total for the scene (on ``side`` of a slab): closed form where it has one, else
+    the plane integral."""
     from bssrdf_ref.integrate import plane_integral
 
     sc = reference.scene
-    return model.total(sc.medium, sc.theta_i) if model.has_total else plane_integral(model, sc.medium, sc.theta_i)
+    if sc.geometry.kind == "halfspace":
+        return model.total(sc.medium, sc.theta_i) if model.has_total else plane_integral(model, sc.medium, sc.theta_i)
+    if model.has_total_on(sc.geometry):
+        return model.total_on(sc.medium, sc.theta_i, sc.geometry, side)
+    return plane_integral(model, sc.medium, sc.theta_i, geometry=sc.geometry, side=side)
 
 
 def reference_order(model) -> str:
@@ -157,18 +169,29 @@ def reference_order(model) -> str:
     return "single" if model.orders == "single" else "all"
 
 
-def compare_model(model, reference: Reference, with_total: bool = True, curve=None, **kwargs) -> Comparison:
+def compare_model(model, reference: Reference, with_total: bool = True, curve=None, side: str = "reflect",
+                  **kwargs) -> Comparison:
     """:func:`compare` of a model's bin-averaged curve and total against the reference view of
     :func:`reference_order`, timing one point-wise profile on the bin centres (the cost a user
     pays for the curve). ``with_total=False`` skips the total where it needs a plane integral;
-    ``curve`` is the model's :func:`model_curve` on this reference where the caller has it."""
+    ``curve`` is the model's :func:`model_curve` on this reference where the caller has it;
+    ``side`` the face of a slab reference (a model without it is refused: ``Model.supports``)."""
     sc = reference.scene
-    model.rd(sc.medium, reference.x, 0.0, sc.theta_i)  # warm up (compilation, caches)
+    if not model.supports(sc.geometry, side):
+        raise ValueError(f"model {model.name} has no {side} side on a {sc.geometry.describe()}")
+
+    def profile():
+        if sc.geometry.kind == "halfspace":
+            return model.rd(sc.medium, reference.x, 0.0, sc.theta_i)
+        return model.exitance(sc.medium, reference.x, 0.0, sc.theta_i, sc.geometry, side)
+
+    profile()  # warm up (compilation, caches)
     t0 = time.perf_counter()
-    model.rd(sc.medium, reference.x, 0.0, sc.theta_i)
+    profile()
     seconds = time.perf_counter() - t0
     kwargs.setdefault("order", reference_order(model))
-    total = model_total(model, reference) if (with_total or model.has_total) else None
+    has_total = model.has_total if sc.geometry.kind == "halfspace" else model.has_total_on(sc.geometry)
+    total = model_total(model, reference, side) if (with_total or has_total) else None
     if curve is None:
-        curve = model_curve(model, reference, order=kwargs["order"])
-    return compare(curve, reference, total=total, seconds=seconds, **kwargs)
+        curve = model_curve(model, reference, order=kwargs["order"], side=side)
+    return compare(curve, reference, total=total, seconds=seconds, side=side, **kwargs)
