@@ -18,7 +18,8 @@ from __future__ import annotations
 from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.medium import Medium
 
-__all__ = ["choose", "choose_variance", "choose_slab_variance", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
+__all__ = ["choose", "choose_variance", "choose_slab_variance", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
+           "SLAB_PILOT_THIN", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
            "PILOT_FROM_THETA", "PILOT_FROM_G"]
 
 #: what a run's technique can be chosen for: the quantity whose figure of merit it maximises
@@ -61,8 +62,9 @@ def choose_variance(medium: Medium, theta_i: float, geometry=None) -> tuple[str,
     picked for and α' = 0.5 at 0°): the pick's seconds to the whole target within 1.2x of the
     fastest technique's in 36 and at most 2.1x (:data:`PILOT_BELOW_ALBEDO`'s comment).
     """
-    if as_geometry(geometry).kind == "slab":
-        return choose_slab_variance(medium, theta_i)
+    g = as_geometry(geometry)
+    if g.kind == "slab":
+        return choose_slab_variance(medium, theta_i, g)
     a = medium.albedo_reduced
     if a < PILOT_BELOW_ALBEDO or theta_i >= PILOT_FROM_THETA or medium.g >= PILOT_FROM_G:
         return "pilot", (f"pilot windows: α' < {PILOT_BELOW_ALBEDO:g}, θi >= {PILOT_FROM_THETA:g}° or "
@@ -71,9 +73,36 @@ def choose_variance(medium: Medium, theta_i: float, geometry=None) -> tuple[str,
                        f"g < {PILOT_FROM_G:g}")
 
 
-def choose_slab_variance(medium: Medium, theta_i: float) -> tuple[str, str]:
-    """(technique, why) on a slab: analog transport (no window technique serves a slab yet)."""
-    return "none", "analog transport: no window technique serves a slab"
+#: on a slab without index mismatch (η = 1), the windows learnt from pilot rounds below this reduced
+#: albedo, and below :data:`SLAB_PILOT_THIN_ALBEDO` where the slab is at most
+#: :data:`SLAB_PILOT_THIN` transport mean free paths thick; the slab's adjoint windows elsewhere
+#: (:func:`choose_slab_variance`)
+SLAB_PILOT_BELOW_ALBEDO = 0.6
+SLAB_PILOT_THIN_ALBEDO = 0.95
+SLAB_PILOT_THIN = 1.0
+
+
+def choose_slab_variance(medium: Medium, theta_i: float, slab) -> tuple[str, str]:
+    """(technique, why) on ``slab``: ``"pilot"`` where η = 1 and α' < :data:`SLAB_PILOT_BELOW_ALBEDO`,
+    or α' < :data:`SLAB_PILOT_THIN_ALBEDO` and the thickness is at most :data:`SLAB_PILOT_THIN`
+    transport mean free paths; else ``"adjoint"`` (the slab's FW-CADIS windows from Donner &
+    Jensen's image series). Both meet reflections at the faces.
+
+    Measured in target runs of the catalogue's slab scenes (benchmarks/bench_target_runs.py
+    --family slab-, 30 s limit; the seconds to the whole target t*, 2% in 95% of each face's bins
+    out to 8 mean free paths, totals 0.2%): at 45° and η = 1 the pilot windows were sooner at
+    α' = 0.5 in 6 of 7 thicknesses (τ = 0.25: 9.2 s against 233 s; the seventh, τ = 16, 1.24x
+    slower) and at α' = 0.9 in the three of τ <= 1 (τ = 0.25 and 0.5 by 4.9x and 5.7x), the
+    adjoint's 1.14-1.44x sooner at α' = 0.9, τ >= 2; at α' = 0.99 the adjoint's sooner in all 6
+    measured, by 1.6-22x (the pilot's importance, learnt from few visits of the cells far from the
+    beam, fell below its prior's); at 0° and η = 1.3 the adjoint's sooner in 16 of 20, the pilot's
+    by at most 1.15x in the other 4."""
+    a = medium.albedo_reduced
+    thin = slab.thickness <= SLAB_PILOT_THIN * medium.mean_free_path
+    if medium.eta == 1.0 and (a < SLAB_PILOT_BELOW_ALBEDO or (thin and a < SLAB_PILOT_THIN_ALBEDO)):
+        return "pilot", ("pilot windows: a slab without index mismatch at low albedo, or thin below "
+                         f"α' {SLAB_PILOT_THIN_ALBEDO:g}, where the diffusion adjoint is poor")
+    return "adjoint", "the slab's adjoint windows (the image series of both faces)"
 
 
 def choose_for_total(medium: Medium, theta_i: float) -> dict:

@@ -45,7 +45,8 @@ def test_the_real_catalogue_is_valid():
     cat = profiles.scenes()
     assert len(cat) >= 60
     regimes = {s.regime for s in cat.values()}
-    assert {"high-albedo", "mid-albedo", "low-albedo", "oblique", "grazing", "stress", "anisotropic"} == regimes
+    assert {"high-albedo", "mid-albedo", "low-albedo", "oblique", "grazing", "stress", "anisotropic", "slab"} == regimes
+    assert all((s.regime == "slab") == (s.geometry.kind == "slab") for s in cat.values())
     for s in cat.values():
         spec = s.tally_spec()
         assert (spec.plane_nee if s.plane_estimator == "nee" else spec.plane_strip) is not None
