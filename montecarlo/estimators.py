@@ -19,7 +19,7 @@ from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.medium import Medium
 
 __all__ = ["choose", "choose_variance", "choose_slab_variance", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
-           "SLAB_PILOT_THIN", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
+           "SLAB_PILOT_THIN", "SLAB_ADJOINT", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
            "PILOT_FROM_THETA", "PILOT_FROM_G"]
 
 #: what a run's technique can be chosen for: the quantity whose figure of merit it maximises
@@ -82,11 +82,21 @@ SLAB_PILOT_THIN_ALBEDO = 0.95
 SLAB_PILOT_THIN = 1.0
 
 
-def choose_slab_variance(medium: Medium, theta_i: float, slab) -> tuple[str, str]:
+#: the slab's adjoint windows as the rule picks them: a flight checkpoint every mean free path where
+#: the tally reaches beyond an importance length, and a photon's family split into up to 65536
+#: tracks. Measured on the thin index-matched slabs at α' = 0.99 (two seeds each, 30 s): t* 28-37 s
+#: against 120-143 s (τ = 0.25) and 22-23 s against 49-57 s (τ = 0.5) with the defaults (2 mfp, 4096
+#: tracks); on the thick slab α' = 0.9, τ = 16 at 0° within the seeds' spread (84-134 s against
+#: 74-98 s, the total binding)
+SLAB_ADJOINT = {"method": "adjoint", "max_tracks": 65536, "far_step": 1.0}
+
+
+def choose_slab_variance(medium: Medium, theta_i: float, slab) -> tuple[str | dict, str]:
     """(technique, why) on ``slab``: ``"pilot"`` where η = 1 and α' < :data:`SLAB_PILOT_BELOW_ALBEDO`,
     or α' < :data:`SLAB_PILOT_THIN_ALBEDO` and the thickness is at most :data:`SLAB_PILOT_THIN`
-    transport mean free paths; else ``"adjoint"`` (the slab's FW-CADIS windows from Donner &
-    Jensen's image series). Both meet reflections at the faces.
+    transport mean free paths; else the adjoint windows of :data:`SLAB_ADJOINT` (the slab's FW-CADIS
+    windows from Donner & Jensen's image series), a table for :func:`montecarlo.variance.parse`.
+    Both meet reflections at the faces.
 
     Measured in target runs of the catalogue's slab scenes (benchmarks/bench_target_runs.py
     --family slab-, 30 s limit; the seconds to the whole target t*, 2% in 95% of each face's bins
@@ -102,7 +112,9 @@ def choose_slab_variance(medium: Medium, theta_i: float, slab) -> tuple[str, str
     if medium.eta == 1.0 and (a < SLAB_PILOT_BELOW_ALBEDO or (thin and a < SLAB_PILOT_THIN_ALBEDO)):
         return "pilot", ("pilot windows: a slab without index mismatch at low albedo, or thin below "
                          f"α' {SLAB_PILOT_THIN_ALBEDO:g}, where the diffusion adjoint is poor")
-    return "adjoint", "the slab's adjoint windows (the image series of both faces)"
+    return dict(SLAB_ADJOINT), ("the slab's adjoint windows (the image series of both faces), checkpoints every "
+                                f"{SLAB_ADJOINT['far_step']:g} mean free path, {SLAB_ADJOINT['max_tracks']} tracks "
+                                "a photon")
 
 
 def choose_for_total(medium: Medium, theta_i: float) -> dict:
