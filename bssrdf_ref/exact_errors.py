@@ -21,8 +21,8 @@ from .models import builtin_model_names, get_model, same_on_halfspace
 from .models.exact_halfspace import exact_total
 from .numtext import signed
 
-__all__ = ["ExactComparison", "halfspace_names", "model_total", "reference_totals", "compare_with_exact", "compare_with_reference",
-           "markdown_table", "markdown_error_matrix"]
+__all__ = ["ExactComparison", "halfspace_names", "model_total", "reference_totals", "compare_with_exact",
+           "compare_with_reference", "markdown_table", "markdown_error_matrix"]
 
 
 @dataclass(frozen=True)

@@ -2,10 +2,11 @@
 
 A built-in model's module compiles numba kernels and loads scipy when imported (a second or
 more); its card (name, label, reference, orders, directional, the geometries it is derived for,
-whether it has a closed-form total) is read from the module's source instead: the class of ``MODEL = SomeModel()``, its literal class
-attributes, and whether it defines ``_total``. Where the source does not say (an attribute that
-is computed, a class that inherits from another model), the module is imported and the model
-asked. Plug-ins are asked directly (they are loaded to be listed).
+whether it has a closed-form total) is read from the module's source instead: the class of
+``MODEL = SomeModel()``, its literal class attributes, and whether it defines ``_total``. Where
+the source does not say (an attribute that is computed, a class that inherits from another
+model), the module is imported and the model asked. Plug-ins are asked directly (they are
+loaded to be listed).
 
 Examples
 --------

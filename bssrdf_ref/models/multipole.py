@@ -1,7 +1,7 @@
 """The multipole of Donner & Jensen 2005: classical diffusion in a slab by dipole images.
 
-Poles (Donner & Jensen 2005, §2.2, the multipole equations)
------------------------------------------------------------
+Poles (Donner & Jensen 2005, the multipole)
+-------------------------------------------
 Depth z > 0 below the top face; the slab is 0 < z < T. With l = 1/σt', D = 1/(3σt'),
 σtr = sqrt(3 σa σt') and each face's extrapolation distance z_b = 2 A D, A = (1 + F_dr)/(1 - F_dr)
 from Groenhuis' F_dr at that face's index (:func:`bssrdf_ref.fresnel.classical_A`: the top face at
@@ -19,8 +19,10 @@ negative): h(ζ) = ζ (1 + σtr d) e^{-σtr d} / (4π d³), d = sqrt(r² + ζ²)
     R(r) = α' Σ_i [h(z_r,i) - h(z_v,i)]           (top face, ζ = z),
     T(r) = α' Σ_i [h(T - z_r,i) - h(T - z_v,i)]   (bottom face, ζ = T - z, r under the entry point),
 
-Donner & Jensen's R and T (their d is T here), the signs as printed: the pair's virtual pole
-enters with a minus sign and its signed depth. At i = 0 and T -> infinity this is Jensen et al.
+Donner & Jensen's R and T (their d is T here), with the signs and indices as REFERENCES.md
+transcribes them and as a public port evaluates them (pbrt-v2-skin's multipole profile code:
+the virtual pole with a minus sign and its signed depth, T with d - z in place of z); the
+distances of T are to the bottom face. At i = 0 and T -> infinity this is Jensen et al.
 2001, eq. 4 (``standard-dipole``). In both sums the poles' signed depths below the face form two
 lattices of period 2P, P = T + z_b0 + z_bT: ζ = 2iP + b_r and 2iP + b_v with (b_r, b_v) =
 (l, -(l + 2 z_b0)) on the top face and (T - l, T + l + 2 z_b0) on the bottom (i renumbered).
@@ -49,8 +51,9 @@ modes, exact term by term (∫ e^{-σ d}/d e^{-iωζ} dζ = 2 K0(r sqrt(σ² + �
 summed until the bound (4/P) ω_k K0(r κ_k) / (4π) <= (4/P) ω_k sqrt(π/(2 r κ_k)) e^{-r κ_k} / (4π)
 on every further term, summed as a geometric series (its ratio falls with k), is at most 1e-6 of
 the sum. (Nearer the axis the modes cancel instead: in a thick absorbing slab many have nearly
-the envelope's size.) :func:`slab_flux` returns the pairs or modes each point took: at σa = 0.01,
-a few to a few tens of pairs; at σa = 0 the tail falls as 1/n², and thin slabs take thousands.
+the envelope's size.) :func:`slab_flux` returns the pairs or modes each point took. On profiles
+r <= 16 mean free paths of slabs 1.5-20 mean free paths thick (σs = 1, η = 1 and 1.3): at
+σa = 0.01, 2-19 pairs and 1-5 modes; at σa = 0, where the tail falls as 1/n², 18-2602 pairs.
 
 Totals (closed form)
 --------------------
@@ -70,15 +73,16 @@ As the standard dipole (:mod:`bssrdf_ref.models.standard_dipole`): flux term onl
 entering, so the exitance is T12(θi) R(r) on the top face and T12(θi) T(r) on the bottom face,
 with T12 at the top face's η, the source at depth l below the entry point at every θi. On the
 half-space this model *is* the standard dipole (the same code); the registry lists it as such
-(:func:`bssrdf_ref.models.halfspace_model_names`).
+(:func:`bssrdf_ref.models.same_on_halfspace`).
 
 Domain
 ------
 Diffusion, with the standard dipole's approximations, is known to fail in slabs a few mean free
-paths thin, where most light is transmitted after few scatterings (Donner & Jensen compare with
-Monte Carlo for slabs of 2-20 mean free paths); the tracer shows where. Two thinner cases the
-model itself flags with a :class:`~bssrdf_ref.models.DomainWarning`, because its exitance turns
-negative there (measured in the tests; nowhere else over the tests' grid of media and slabs):
+paths thin, where much of the light crosses after few scatterings (a textbook summary in
+REFERENCES.md: the multipole was checked against Monte Carlo for slabs of 2-20 mean free paths);
+the tracer shows where. Three thinner cases the model itself flags with a
+:class:`~bssrdf_ref.models.DomainWarning`, because its exitance turns negative there (measured in
+the tests; nowhere else over the tests' grid of media and slabs):
 
 * T < l: the source at depth l lies below the slab; T(r) < 0 near the axis. At T = l it lies on
   the bottom face and half its power would leave at the axis as a point, which neither the
@@ -88,10 +92,14 @@ negative there (measured in the tests; nowhere else over the tests' grid of medi
 * z_b0 > T + z_bT: the same at the top face (its far-field coefficient is proportional to
   sin(π(l + z_b0)/P) cos(π z_b0/P)): R(r) < 0 far from the axis.
 
+A face whose index ratio is below about 0.73 gets A <= 0 from Groenhuis' fit (made for η > 1); its
+extrapolation distance is taken as 0 there, with a DomainWarning (the half-space, the standard
+dipole's code, keeps the fit's A).
+
 References
 ----------
-Donner & Jensen 2005, "Light diffusion in multi-layered translucent materials", SIGGRAPH, §2.2
-(the multipole: pole depths, R(r), T(r)); Jensen, Marschner, Levoy, Hanrahan 2001 (the dipole,
+Donner & Jensen 2005, "Light diffusion in multi-layered translucent materials", SIGGRAPH (the
+multipole: pole depths, R(r), T(r)); Jensen, Marschner, Levoy, Hanrahan 2001 (the dipole,
 A and F_dr); Contini, Martelli, Zaccanti 1997 (the same image series for a slab in tissue optics).
 
 Examples
@@ -163,8 +171,9 @@ def slab_poles(medium, slab) -> SlabPoles:
     """The :class:`SlabPoles` of ``medium`` in ``slab`` (a :class:`bssrdf_ref.geometry.Slab`)."""
     st = medium.sigma_t_reduced
     D = 1.0 / (3.0 * st)
-    z_top = 2.0 * float(classical_A(medium.eta)) * D
-    z_bottom = 2.0 * float(classical_A(slab.eta_of_side(medium.eta, "transmit"))) * D
+    # Groenhuis' fit turns A negative below η ≈ 0.73: a zero-fluence face there (warned, "Domain")
+    z_top = 2.0 * max(float(classical_A(medium.eta)), 0.0) * D
+    z_bottom = 2.0 * max(float(classical_A(slab.eta_of_side(medium.eta, "transmit"))), 0.0) * D
     t = float(slab.thickness)
     return SlabPoles(medium.albedo_reduced, math.sqrt(3.0 * medium.sigma_a * st), 1.0 / st, z_top, z_bottom, t,
                      t + z_top + z_bottom)
@@ -270,7 +279,7 @@ def _converge(r, first, terms, tail):
 
 def slab_flux(r, p: SlabPoles, side: str) -> SeriesSum:
     """The lattice sum of ``side``'s face at distances ``r`` (any shape), converged as the module
-    docstring says: the pairs for r < P, the modes for r >= P."""
+    docstring says: the pairs where r (κ_1 - σtr) < π, the modes beyond."""
     r = np.asarray(r, dtype=np.float64)
     flat = r.ravel()
     offsets = p.offsets(side)
@@ -300,15 +309,20 @@ def slab_flux(r, p: SlabPoles, side: str) -> SeriesSum:
 
 
 def lattice_total(b: float, period: float, sigma_tr: float) -> float:
-    """Σ_i sign(2iP + b) e^{-σtr |2iP + b|} / 2, the plane integral of one lattice of poles, for
-    0 < |b| < 2P: sign(b) sinh(σtr (P - |b|)) / (2 sinh(σtr P)), written without overflow."""
+    """Σ_i sign(2iP + b) e^{-σtr |2iP + b|} / 2, the plane integral of one lattice of poles: with b
+    taken into [-P, P] (the same lattice), sign(b) sinh(σtr (P - |b|)) / (2 sinh(σtr P)), written
+    without overflow; 0 for a pole on the face (b = 0, whose limit is a point of weight ±1/2)."""
+    if not period > 0.0:
+        raise ValueError(f"period must be > 0; got {period}")
+    b = b - 2.0 * period * round(b / (2.0 * period))
     a = abs(b)
-    if not 0.0 < a < 2.0 * period:
-        raise ValueError(f"lattice offset |b| must be in (0, 2P) = (0, {2.0 * period}); got {b}")
+    if a == 0.0:
+        return 0.0
     if sigma_tr == 0.0:
         ratio = (period - a) / period
     else:  # sinh(s (P - a)) / sinh(s P) = e^{-s a} (1 - e^{-2 s (P - a)}) / (1 - e^{-2 s P})
-        ratio = math.exp(-sigma_tr * a) * math.expm1(-2.0 * sigma_tr * (period - a)) / math.expm1(-2.0 * sigma_tr * period)
+        ratio = (math.exp(-sigma_tr * a) * math.expm1(-2.0 * sigma_tr * (period - a))
+                 / math.expm1(-2.0 * sigma_tr * period))
     return (0.5 if b > 0.0 else -0.5) * ratio
 
 
@@ -317,8 +331,7 @@ def slab_totals(p: SlabPoles, side: str) -> float:
     on the face (T = l) adds nothing, as in the profile (its limit from inside would be a point
     of weight 1/2 at the axis)."""
     b_r, b_v = p.offsets(side)
-    real = 0.0 if b_r == 0.0 else lattice_total(b_r, p.period, p.sigma_tr)
-    return real - lattice_total(b_v, p.period, p.sigma_tr)
+    return lattice_total(b_r, p.period, p.sigma_tr) - lattice_total(b_v, p.period, p.sigma_tr)
 
 
 class Multipole(RadialModel):
@@ -327,7 +340,7 @@ class Multipole(RadialModel):
 
     name = "multipole"
     label = "multipole (Donner & Jensen 2005)"
-    reference = "Donner & Jensen 2005 §2.2 (multipole), Jensen et al. 2001 eq. 4-5; closed-form R and T totals"
+    reference = "Donner & Jensen 2005 (multipole of a slab), Jensen et al. 2001 eq. 4-5; closed-form R and T totals"
     orders = "multiple"
     directional = False
     geometries = ("halfspace", "slab")
@@ -357,6 +370,10 @@ class Multipole(RadialModel):
             return issues
         p = slab_poles(medium, geometry)
         t = p.thickness
+        for face, eta in (("top", medium.eta), ("bottom", geometry.eta_of_side(medium.eta, "transmit"))):
+            if float(classical_A(eta)) <= 0.0:
+                issues.append(f"Groenhuis' F_dr fit gives A <= 0 at the {face} face's eta = {eta:g} (below about 0.73): "
+                              "its extrapolation distance is taken as 0")
         if t <= p.ell:
             issues.append(f"slab thickness {t:g} is not above one mean free path 1/sigma_t' = {p.ell:g}: the source "
                           "lies below (or on) the bottom face and the transmittance is negative (or misses a point) "

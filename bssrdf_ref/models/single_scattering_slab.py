@@ -41,28 +41,37 @@ singular like 1/ρ where a beam segment meets the exit face (ρ: the distance fr
 points nearer than R_FLOOR/σt to one of the points kLs on the x axis are moved out to that
 distance, as the half-space moves them off the entry point.
 
+Measured relative error against an adaptive quadrature of the image series built on its own
+(tests/models/test_single_scattering_slab.py, ``image_series``): <= 1.9e-7, median 1e-13, over 110
+points (θi in {0, 45°, 80°}, η in {1, 1.3, 1.5}, the index below in {η, 1, 1.5}, g in {0, 0.9},
+σt T in {0.5, 2, 8}, σa/σs = 0.1; anywhere, near the entry point, and near the points where the
+beam meets a face); the largest is the direct path near the entry point at 80°, the half-space
+kernel's own error there. Doubling the order per panel changes values by < 1e-6 (tests).
+
 Where the series is cut
 -----------------------
 Every term is >= 0. A term's integrand is at most σs W_j e^{-σt t} p_max F̄_m e^{-σt d}/d², with
 p_max = (1 + |g|)/(4π(1 - |g|)²), F̄_m = 0 when the path needs a reflection at a matched face and
-1 otherwise, and d >= d*_m = sqrt((mT)² + ρ_j²) for m >= 1 (ρ_j: the horizontal distance from the
-exit point to segment j's trace on the face). Hence, with C_j = σs p_max W_j e^{-σt jL}(1 - e^{-σt L})/σt
-and the tangent of d*_m at M (convex in m),
+1 otherwise. A path that leaves has μ >= μc (the exit face's critical cosine), so D >= k ρ with
+k = μc/sqrt(1 - μc²), ρ_j the horizontal distance from the exit point to segment j's trace on
+the face; with D >= mT, d >= d*_m = sqrt(max(mT, k ρ_j)² + ρ_j²) for m >= 1. Hence, with
+C_j = σs p_max W_j e^{-σt jL}(1 - e^{-σt L})/σt, the paths below m1 = max(M, ⌊k ρ_j/T⌋) at the flat
+part of the envelope and the rest by its integral, bounded with its tangent exponent at m1,
 
-    Σ_{m>M} term_jm <= C_j F̄ e^{-σt d*_M} / (σt M T² d*_M).
+    Σ_{m>M} term_jm <= C_j [(m1 - M) e^{-σt d*_m1}/d*_m1² + e^{-σt d_1}/(σt m1 T² d_1)],  d_1 = sqrt((m1 T)² + ρ_j²).
 
-For the segments beyond J the m = 0 paths are bounded with ∫ dt/d² <= min(π/h, L/ρ²) and
-d >= max(h, ρ), h >= c × (distance from the exit point to the nearest point kLs, k > J) and ρ the
-distance to the segments' traces, and the m >= 1 paths as above; their weights sum to a
-geometric series. The sum over m of segment j stops when its bound is at most 2^-(j+2) TOLERANCE
+For the segments beyond J the m = 0 paths are bounded with ∫ dt/d² <= min(π/h, L/(ρ² (1 + k²)))
+and d >= max(h, ρ sqrt(1 + k²)), h >= c × (distance from the exit point to the nearest point kLs,
+k > J) and ρ the distance to the segments' traces, and the m >= 1 paths as above; their weights
+sum to a geometric series. The sum over m of segment j stops when its bound is at most 2^-(j+2) TOLERANCE
 of the sum so far, the sum over j when its bound is at most TOLERANCE/2 of it (TOLERANCE =
 1e-9): the whole remainder is at most 1e-9 of the value at every point. The bound is about a
 thousand times what it leaves out (measured in the tests: a bound of 1e-6 moves values by 1e-9).
 Thin slabs with total internal reflection trap light that runs far along them, and there the
 series is long: in a slab 0.5 free paths thick at σa/σs = 0.01, η = 1.3 and 1.5 below, the
 profile |x| <= 16 at normal incidence takes 7-23 segments and 5-222 paths per point (0.5-1.7 s for
-321 points on the 2-core machine); 2 free paths at η = 1.3, 4-6 and 1-23 (45 ms); index-matched, 1
-and 1 (1 ms).
+321 points on the 2-core machine); 2 free paths at η = 1.3, 4-6 and 1-23 (45 ms); index-matched,
+one segment and the direct path (1 ms). ``counts`` of :func:`slab_first_order_exitance` gives them.
 
 Total (independent of the profile)
 ----------------------------------
@@ -121,30 +130,31 @@ def _reflect(mu, eta):
 
 
 @njit(cache=True)
-def _crossings(s, c, x, y, a_t, eps, mu_k, out, n):
-    """Append to ``out[n:]`` the real t where μ(t)² = D²/d² = ``mu_k``²: the roots of
-    (1 - μk²) D² - μk² ρ² = 0, D = a_t + ε c t, ρ² = (x - t s)² + y². They are the branch points
-    (√ behaviour) of the Fresnel factors at that critical cosine, on the stretch or off it.
-    Returns the new count."""
+def _crossings(t_star, h, dz_star, c, eps, mu_k, out, n):
+    """Append to ``out[n:]`` the real t where μ(t)² = D²/d² = ``mu_k``²: with τ = t - t*,
+    D = D* + ε c τ and d² = τ² + h², the roots of (c² - μk²) τ² + 2 ε c D* τ + D*² - μk² h² = 0,
+    written about the foot t* so that the near-double roots of an exit point close to the line
+    keep their digits. They are the branch points (√ behaviour) of the Fresnel factors at that
+    critical cosine, on the stretch or off it. Returns the new count."""
     k2 = mu_k * mu_k
-    q2 = (1.0 - k2) * c * c - k2 * s * s
-    q1 = 2.0 * ((1.0 - k2) * eps * c * a_t + k2 * s * x)
-    q0 = (1.0 - k2) * a_t * a_t - k2 * (x * x + y * y)
-    if q2 == 0.0:
-        if q1 != 0.0:
-            out[n] = -q0 / q1
+    qa = c * c - k2
+    qb = 2.0 * eps * c * dz_star
+    qc = dz_star * dz_star - k2 * h * h
+    if qa == 0.0:
+        if qb != 0.0:
+            out[n] = t_star - qc / qb
             n += 1
         return n
-    disc = q1 * q1 - 4.0 * q2 * q0
+    disc = qb * qb - 4.0 * qa * qc
     if disc < 0.0:
         return n
     sq = math.sqrt(disc)
-    q = -0.5 * (q1 + (sq if q1 >= 0.0 else -sq))
+    q = -0.5 * (qb + (sq if qb >= 0.0 else -sq))
     if q == 0.0:
-        out[n] = 0.0
+        out[n] = t_star
         return n + 1
-    out[n] = q / q2
-    out[n + 1] = q0 / q
+    out[n] = t_star + q / qa
+    out[n + 1] = t_star + qc / q
     return n + 2
 
 
@@ -228,9 +238,9 @@ def _term(x, y, s, c, sigma_t, g, a_t, eps, t0, t1, eta_exit, n_exit, eta_other,
     roots = np.empty(4)
     nr = 0
     if mu_c_exit > 0.0:
-        nr = _crossings(s, c, x, y, a_t, eps, mu_c_exit, roots, nr)
+        nr = _crossings(t_star, h, pz, c, eps, mu_c_exit, roots, nr)
     if mu_c_other > 0.0 and n_other > 0 and mu_c_other != mu_c_exit:
-        nr = _crossings(s, c, x, y, a_t, eps, mu_c_other, roots, nr)
+        nr = _crossings(t_star, h, pz, c, eps, mu_c_other, roots, nr)
     u_roots = np.empty(nr)
     pts = np.empty(nr + 2)
     pts[0] = t0

@@ -28,7 +28,8 @@ MODEL = mp.MODEL
 DIPOLE = get_model("standard-dipole")
 SIDES = ("reflect", "transmit")
 #: (sigma_s', sigma_a, g, eta): high and low albedo, strong forward scattering, index mismatch
-MEDIA = [(1.0, 0.01, 0.0, 1.0), (1.0, 0.1, 0.0, 1.3), (1.0, 1.0, 0.0, 1.5), (10.0, 0.05, 0.9, 1.3), (1.0, 0.0, 0.0, 1.0)]
+MEDIA = [(1.0, 0.01, 0.0, 1.0), (1.0, 0.1, 0.0, 1.3), (1.0, 1.0, 0.0, 1.5), (10.0, 0.05, 0.9, 1.3),
+         (1.0, 0.0, 0.0, 1.0)]
 #: thicknesses in mean free paths 1/sigma_t', with the index below (None: the medium's)
 SLABS = [(2.0, None), (5.0, None), (20.0, None), (2.0, 1.0), (5.0, 1.5)]
 
@@ -143,6 +144,22 @@ def test_the_series_is_not_cut_too_soon_for_the_rule_to_matter():
     n = int(s.pairs[0])
     loose = mp.image_sum(np.array([0.5]), off, p.period, p.sigma_tr, n // 30)
     assert abs(loose[0] / s.value[0] - 1.0) > 1e-6
+
+
+def test_the_documented_pair_counts():
+    """The module docstring's counts on profiles r <= 16 l of slabs 1.5-20 l thick."""
+    r = np.linspace(0.0, 16.0, 161)
+    for sa, pairs, modes in ((0.01, (2, 19), (1, 5)), (0.0, (18, 2602), (1, 5))):
+        got_p, got_m = [], []
+        for eta in (1.0, 1.3):
+            m = Medium(1.0, sa, 0.0, eta)
+            for mfp in (1.5, 2.0, 5.0, 20.0):
+                p = mp.slab_poles(m, _slab(m, mfp, None))
+                for side in SIDES:
+                    s = mp.slab_flux(r * m.mean_free_path, p, side)
+                    got_p += list(s.pairs[s.pairs >= 0])
+                    got_m += list(s.modes[s.pairs < 0])
+        assert (min(got_p), max(got_p)) == pairs and (min(got_m), max(got_m)) == modes
 
 
 def test_images_and_modes_agree_where_both_hold():
@@ -310,5 +327,48 @@ def test_bad_input():
         MODEL.exitance(m, 1.0, 0.0, 0.0, Slab(2.0), "sideways")
     with pytest.raises(ValueError, match="side"):
         MODEL.exitance(m, 1.0, 0.0, 0.0, HalfSpace(), "transmit")
-    with pytest.raises(ValueError, match="lattice offset"):
-        mp.lattice_total(0.0, 1.0, 0.1)
+    with pytest.raises(ValueError, match="period"):
+        mp.lattice_total(0.5, 0.0, 0.1)
+
+
+def test_a_face_below_the_fit_s_range_is_warned_and_finite():
+    """η_below = 0.6: Groenhuis' F_dr gives A < 0; the face is taken as zero-fluence, warned, finite."""
+    m = Medium(1.0, 0.05, 0.0, 1.3)
+    assert classical_A(0.6) < 0
+    for thickness in (0.5, 3.0):
+        for side in SIDES:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                v = MODEL.exitance(m, [0.0, 1.0, 50.0], 0.0, 0.0, Slab(thickness, 0.6), side)
+                t = MODEL.total_on(m, 0.0, Slab(thickness, 0.6), side)
+            said = [str(w.message) for w in caught if issubclass(w.category, DomainWarning)]
+            assert sum("A <= 0" in w for w in said) == 2  # once per call
+            assert np.all(np.isfinite(v)) and math.isfinite(t)
+
+
+def test_lattice_total_is_the_sum_of_the_poles_integrals():
+    """L(b) against the direct sum of sign(ζ) e^{-σ|ζ|}/2 over the lattice, for offsets on either
+    side of P and beyond 2P (the same lattice), and σ = 0's limit against a small σ."""
+    i = np.arange(-4000, 4001)
+    for P, sig in ((3.0, 0.2), (1.0, 1.5)):
+        for b in (0.3, -0.3, 2.5, -2.5 * P, 4.7 * P):
+            z = 2 * i * P + b
+            assert mp.lattice_total(b, P, sig) == pytest.approx(float(np.sum(np.sign(z) * np.exp(-sig * abs(z)) / 2)),
+                                                                rel=1e-12)
+    assert mp.lattice_total(0.7, 2.0, 0.0) == pytest.approx(mp.lattice_total(0.7, 2.0, 1e-9), rel=1e-8)
+
+
+def test_the_command_line_profiles_it_on_the_halfspace(capsys):
+    """``bssrdf-ref profile multipole`` and ``total multipole`` give the standard dipole's numbers."""
+    from bssrdf_ref.cli import main
+
+    out = {}
+    for name in ("multipole", "standard-dipole"):
+        assert main(["profile", name, "--sigma-s", "1", "--sigma-a", "0.01", "--eta", "1.3", "--x", "-4:4:9"]) == 0
+        profile = capsys.readouterr().out
+        assert main(["total", name, "--sigma-s", "1", "--sigma-a", "0.01", "--eta", "1.3"]) == 0
+        out[name] = (profile.splitlines()[1:], capsys.readouterr().out)
+    assert out["multipole"] == out["standard-dipole"] and len(out["multipole"][0]) == 9
+    assert main(["models"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("multipole "))
+    assert "halfspace+slab" in line and "radial" in line

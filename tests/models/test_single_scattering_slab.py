@@ -7,7 +7,8 @@ equals a direct adaptive quadrature of the defining integral, and with index mis
 adaptive quadrature of the image series built independently (reflected images of the exit point,
 the library's Fresnel); the closed-form totals against the plane integral of the profile; the
 truncation of the series; energy, signs, symmetry, the floor at the points where the beam meets
-a face, and what the index below changes.
+a face, and what the index below changes; finite and non-negative for any medium and slab
+(property-based).
 """
 
 from __future__ import annotations
@@ -17,13 +18,13 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 from scipy import integrate, optimize
 
 from bssrdf_ref import Medium
 from bssrdf_ref.fresnel import entry_transmittance, fresnel_reflectance, refracted_direction
 from bssrdf_ref.geometry import Slab
 from bssrdf_ref.integrate import gauss_panels
-from bssrdf_ref.integrate import plane_integral as library_plane_integral
 from bssrdf_ref.models import single_scattering as ssm
 from bssrdf_ref.models import single_scattering_slab as sss
 
@@ -106,6 +107,12 @@ def image_series(medium, slab, side, x, y, theta_i, eps=1e-13):
                 return medium.sigma_s * math.exp(-st * (t + d)) * weight * hg(beam @ om, g) * out * mu / d**2
 
             t0, t1 = j * L, (j + 1) * L
+            # d(t)² is quadratic on the stretch: its minimum t* and h = d(t*) from three samples
+            tm = 0.5 * (t0 + t1)
+            q0, qm, q1 = (geom(t)[1] ** 2 for t in (t0, tm, t1))
+            a = 2.0 * (q0 - 2.0 * qm + q1) / (t1 - t0) ** 2  # d² = a (t - t*)² + h²
+            t_star = tm - (q1 - q0) / (2.0 * a * (t1 - t0))
+            h = math.sqrt(max(qm - a * (tm - t_star) ** 2, 1e-300))
             grid = np.linspace(t0, t1, 161)
             pts = set()
             for e in {eta[z_face], *faces}:
@@ -115,11 +122,25 @@ def image_series(medium, slab, side, x, y, theta_i, eps=1e-13):
                     for a, b, va, vb in zip(grid[:-1], grid[1:], val[:-1], val[1:]):
                         if va * vb < 0.0:
                             pts.add(optimize.brentq(lambda t, mc=mc: geom(t)[2] - mc, a, b, xtol=1e-300, rtol=1e-15))
-            dist = [geom(t)[1] for t in grid]
-            k = int(np.argmin(dist))
-            for q in (1e-6, 1e-4, 1e-2, 0.1, 1.0, 10.0):
-                pts.update({grid[k] - q * dist[k], grid[k] + q * dist[k]})
-            total += _quad(f, sorted({t0, t1, *[p for p in pts if t0 < p < t1]}), rel=1e-10)
+            # in φ, t = t* + h tan φ: the 1/d² peak spread over φ (as the half-space's reference does);
+            # next to a critical crossing φ_c, φ = φ_c ± v² (the Fresnel factors go as √|φ - φ_c|)
+            lo, hi = math.atan((t0 - t_star) / h), math.atan((t1 - t_star) / h)
+            crossings = {math.atan((p - t_star) / h) for p in pts if t0 < p < t1}
+            scales = [t_star + q * k / st for k in (1e-3, 0.01, 0.1, 0.3, 1, 3, 10, 30) for q in (-1, 1)]
+            scales += [t + k / st for t in (t0, *pts) for k in (1e-3, 0.01, 0.1, 1, 3, 10)]
+            cuts = {math.atan((t - t_star) / h) for t in scales} | set(np.linspace(-1.5, 1.5, 13))
+            edges = sorted({lo, hi, *crossings, *[v for v in cuts if lo < v < hi]})
+
+            def f_phi(ph, f=f, t_star=t_star, h=h):
+                return f(t_star + h * math.tan(ph)) * h / math.cos(ph) ** 2
+
+            for a, b in zip(edges[:-1], edges[1:]):
+                if a in crossings or b in crossings:
+                    c0, sgn = (a, 1.0) if a in crossings else (b, -1.0)
+                    total += _quad(lambda v, c0=c0, sgn=sgn: 2.0 * v * f_phi(c0 + sgn * v * v),
+                                   [0.0, math.sqrt(0.5 * (b - a)), math.sqrt(b - a)], rel=1e-10)
+                else:
+                    total += _quad(f_phi, [a, b], rel=1e-10)
             if m >= 1 and math.exp(-st * m * T) < eps:
                 break
             m += 1
@@ -213,6 +234,9 @@ MISMATCHED = [  # (sigma_s, sigma_a, g, eta, T, eta_below, theta_i, x, y)
     (1.0, 0.05, 0.0, 1.0, 1.0, 1.5, 30.0, 0.4, 0.1),
     (1.0, 0.1, 0.0, 1.5, 3.0, 1.3, 80.0, 4.0, -1.0),
     (1.0, 0.2, -0.3, 0.8, 1.5, 1.5, 20.0, -0.5, 0.5),
+    # 2e-5 from where the reflected beam meets the top face at grazing incidence: the exit-critical
+    # crossings of that stretch lie 5e-4 apart (a near-double root), 1e-5 from the foot t*
+    (1.0, 0.1, 0.0, 1.3, 8.0 / 1.1, None, 80.0, 16.87976968053315, 1.909519225521319e-05),
 ]
 
 
@@ -234,8 +258,10 @@ def test_mismatched_against_an_independent_image_series(case):
 ])
 def test_total_equals_the_plane_integral_of_the_profile_at_normal_incidence(medium, thickness, eta_below):
     slab = Slab(thickness, eta_below)
-    for side in SIDES:  # radially symmetric: one azimuth is exact
-        num = library_plane_integral(MODEL, medium, 0.0, 1, 1, geometry=slab, side=side)
+    ell = 1.0 / medium.sigma_t  # radially symmetric: 2π ∫ E r dr, out to 40 free paths (e^-40 beyond)
+    r, wr = gauss_panels(np.concatenate([[0.0], np.geomspace(1e-9 * ell, 40.0 * ell, 200)]), 16)
+    for side in SIDES:
+        num = 2.0 * math.pi * float(np.sum(wr * r * MODEL.exitance(medium, r, 0.0, 0.0, slab, side)))
         assert num == pytest.approx(MODEL.total_on(medium, 0.0, slab, side), rel=1e-6), side
 
 
@@ -244,7 +270,8 @@ def test_total_equals_the_plane_integral_of_the_profile_at_oblique_incidence():
     exit on the bottom. With mismatch the reflected beam meets the faces further on, off the
     centre of the polar grid; there (σt T = 3, so it is weak) 1e-5."""
     th = 45.0
-    for m, slab, rel in ((Medium(1.0, 0.1, 0.9, 1.0), Slab(2.0), 1e-6), (Medium(1.0, 0.1, 0.0, 1.3), Slab(3.0, 1.5), 1e-5)):
+    for m, slab, rel in ((Medium(1.0, 0.1, 0.9, 1.0), Slab(2.0), 1e-6),
+                         (Medium(1.0, 0.1, 0.0, 1.3), Slab(3.0, 1.5), 1e-5)):
         w = refracted_direction(th, m.eta)
         exit_x = slab.thickness * w[0] / -w[2]
         for side, centre in (("reflect", 0.0), ("transmit", exit_x)):
@@ -259,7 +286,8 @@ def test_truncation_leaves_out_at_most_the_tolerance():
     x = np.array([1e-6, 0.3, 1.0, 3.0, -2.0, 8.0, 20.0])
     y = np.array([0.0, 0.1, 0.0, 1.0, 0.5, 0.0, 3.0])
     more_terms, loose_moved = 0, 0.0
-    for m, slab, th in ((Medium(1.0, 0.1, 0.5, 1.3), Slab(1.0), 0.0), (Medium(1.0, 0.05, 0.0, 1.3), Slab(0.5, 1.5), 60.0),
+    for m, slab, th in ((Medium(1.0, 0.1, 0.5, 1.3), Slab(1.0), 0.0),
+                        (Medium(1.0, 0.05, 0.0, 1.3), Slab(0.5, 1.5), 60.0),
                         (Medium(1.0, 0.01, 0.9, 1.5), Slab(2.0, 1.0), 45.0)):
         for side in SIDES:
             a, na = sss.slab_first_order_exitance(m, slab, side, x, y, th, counts=True)
@@ -272,11 +300,23 @@ def test_truncation_leaves_out_at_most_the_tolerance():
     assert more_terms > 10 and loose_moved > 1e-9
 
 
+def test_the_documented_term_counts():
+    """The module docstring's segments and paths per point on the profile |x| <= 16 at normal incidence."""
+    x = np.linspace(-16, 16, 321)
+    for m, slab, segments, paths in ((Medium(1.0, 0.01, 0.9, 1.3), Slab(0.5, 1.5), (7, 23), (5, 222)),
+                                     (Medium(1.0, 0.01, 0.0, 1.3), Slab(2.0), (4, 6), (1, 23)),
+                                     (Medium(1.0, 0.01), Slab(2.0), (1, 1), (0, 0))):
+        n = np.concatenate([sss.slab_first_order_exitance(m, slab, side, x, 0.0, 0.0, counts=True)[1]
+                            for side in SIDES])
+        assert (n[:, 0].min(), n[:, 0].max()) == segments and (n[:, 1].min(), n[:, 1].max()) == paths
+
+
 def test_quadrature_convergence_doubling_order():
     fine = ssm.SingleScattering(order=32)
     rng = np.random.default_rng(4)
     x, y = rng.uniform(-6, 6, 40), rng.uniform(-3, 3, 40)
-    for m, slab, th in ((Medium(1.0, 0.1, 0.9, 1.3), Slab(1.0), 45.0), (Medium(1.0, 0.02, 0.0, 1.5), Slab(0.5, 1.0), 80.0)):
+    for m, slab, th in ((Medium(1.0, 0.1, 0.9, 1.3), Slab(1.0), 45.0),
+                        (Medium(1.0, 0.02, 0.0, 1.5), Slab(0.5, 1.0), 80.0)):
         for side in SIDES:
             a, b = MODEL.exitance(m, x, y, th, slab, side), fine.exitance(m, x, y, th, slab, side)
             mask = b > 1e-250
@@ -310,7 +350,8 @@ def test_y_symmetry_and_radial_symmetry_at_normal_incidence():
     x, y = rng.uniform(-6, 6, 50), rng.uniform(0, 4, 50)
     m, slab = Medium(1.0, 0.05, 0.7, 1.4), Slab(1.5, 1.2)
     for side in SIDES:
-        np.testing.assert_array_equal(MODEL.exitance(m, x, y, 50.0, slab, side), MODEL.exitance(m, x, -y, 50.0, slab, side))
+        np.testing.assert_array_equal(MODEL.exitance(m, x, y, 50.0, slab, side),
+                                      MODEL.exitance(m, x, -y, 50.0, slab, side))
         r = np.geomspace(1e-5, 8, 20)
         ref = MODEL.exitance(m, r, 0.0, 0.0, slab, side)
         for phi in (0.4, 2.0, math.pi):
@@ -347,3 +388,54 @@ def test_the_index_below():
     # a far bottom face: the reflectance does not see it
     far = [MODEL.exitance(m, x, 0.1, 30.0, Slab(1000.0, eb)) for eb in (1.0, 2.0)]
     np.testing.assert_allclose(far[0], far[1], rtol=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(ss=st.floats(1e-3, 1e2), albedo=st.floats(1e-3, 1.0), g=st.floats(-0.9, 0.95), eta=st.floats(0.7, 2.0),
+       mfp=st.floats(0.05, 50.0), eta_below=st.one_of(st.none(), st.floats(0.7, 2.0)), theta=st.floats(0.0, 89.9),
+       xy=st.lists(st.floats(-30.0, 30.0), min_size=2, max_size=2))
+def test_finite_and_non_negative_for_any_slab(ss, albedo, g, eta, mfp, eta_below, theta, xy):
+    m = Medium(sigma_s=ss, sigma_a=ss * (1.0 / albedo - 1.0), g=g, eta=eta)
+    slab = Slab(mfp / m.sigma_t, eta_below)
+    scale = 1.0 / m.sigma_t
+    x = np.array([xy[0], xy[0] * 1e-6, 0.0]) * scale
+    y = np.array([xy[1], xy[1] * 1e-6, 0.0]) * scale
+    for side in SIDES:
+        v = MODEL.exitance(m, x, y, theta, slab, side)
+        assert np.all(np.isfinite(v)) and np.all(v >= 0.0), (side, v)
+        total = MODEL.total_on(m, theta, slab, side)
+        assert math.isfinite(total) and 0.0 <= total <= 1.0
+
+
+@pytest.mark.slow
+def test_accuracy_over_a_grid_of_slabs():
+    """The module docstring's measurement: 110 points over θi, η, the index below, g and σt T
+    (a seeded third of the grid), anywhere, near the entry point and near where the beam meets a
+    face; every one within 5e-7 of the adaptive image series (measured: <= 1.9e-7). The reference
+    is the slow part: 4 min on the project's 2-core machine when idle, 23 min under load."""
+    import itertools
+
+    rng = np.random.default_rng(5)
+    worst, n = 0.0, 0
+    for th, eta, eb, g, tau in itertools.product((0.0, 45.0, 80.0), (1.0, 1.3, 1.5), (None, 1.0, 1.5), (0.0, 0.9),
+                                                 (0.5, 2.0, 8.0)):
+        if rng.uniform() > 0.35:
+            continue
+        m = Medium(1.0, 0.1, g, eta)
+        slab = Slab(tau / m.sigma_t, eb)
+        sin_t = math.sin(math.radians(th)) / eta
+        step = slab.thickness * sin_t / math.sqrt(1.0 - sin_t * sin_t)
+        for side in SIDES:
+            kind = rng.integers(3)
+            if kind == 0:
+                x, y = rng.uniform(-8, 8), rng.uniform(-3, 3)
+            elif kind == 1:
+                x, y = 10 ** rng.uniform(-6, 0), 0.0
+            else:
+                x, y = step * (1 if side == "transmit" else 2) + 10 ** rng.uniform(-5, -1), 10 ** rng.uniform(-5, -1)
+            got = float(sss.slab_first_order_exitance(m, slab, side, x, y, th))
+            want = image_series(m, slab, side, x, y, th)
+            worst = max(worst, abs(got / want - 1.0) if want > 0 else abs(got))
+            n += 1
+    assert n == 110 and worst <= 5e-7, worst
+
