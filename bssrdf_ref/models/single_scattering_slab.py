@@ -454,7 +454,8 @@ def _exp_mix(a, b, T):
 
 def slab_first_order_total(medium: Medium, slab, side: str, theta_i: float) -> float:
     """∫ of the first-order exitance over ``side``'s face per unit power entering, by the
-    direction integral of the module docstring (independent of the profile's quadrature)."""
+    direction integral of the module docstring (independent of the profile's quadrature); next to
+    a critical cosine μc the integral is taken in v, μ = μc ± v²."""
     if medium.sigma_s == 0.0:
         return 0.0
     w12 = refracted_direction(theta_i, medium.eta)
@@ -492,10 +493,16 @@ def slab_first_order_total(medium: Medium, slab, side: str, theta_i: float) -> f
 
     mu_c = math.sqrt(1.0 - 1.0 / eta_exit**2) if eta_exit > 1.0 else 0.0
     mu_o = math.sqrt(1.0 - 1.0 / eta_first**2) if eta_first > 1.0 else 0.0
+    critical = {p for p in (mu_c, mu_o) if p > 0.0}
     pts = sorted({p for p in (mu_o, c, 0.5 * c, 2.0 * c, 1.0 - g * g, 0.1, 0.5, 0.01, 0.001) if mu_c < p < 1.0})
     edges = [mu_c] + pts + [1.0]
     val = 0.0
     for lo, hi in zip(edges[:-1], edges[1:]):
-        v, _ = integrate.quad(f, lo, hi, epsabs=0.0, epsrel=1e-12, limit=400)
+        if lo in critical or hi in critical:  # the Fresnel factors go as √|μ - μc|: μ = μc ± v²
+            mc, sgn = (lo, 1.0) if lo in critical else (hi, -1.0)
+            v, _ = integrate.quad(lambda t, mc=mc, sgn=sgn: 2.0 * t * f(mc + sgn * t * t), 0.0, math.sqrt(hi - lo),
+                                  epsabs=0.0, epsrel=1e-12, limit=400)
+        else:
+            v, _ = integrate.quad(f, lo, hi, epsabs=0.0, epsrel=1e-12, limit=400)
         val += v
     return medium.sigma_s / c * beam * val
