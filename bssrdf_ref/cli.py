@@ -33,12 +33,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .geometry import HalfSpace, Slab
 from .medium import Medium
 from .plugins import group_entry_points, package_of
 from .validation import require_finite
 
 __all__ = ["main", "build_parser", "Parser", "parse_range", "parse_names", "add_medium_arguments",
-           "medium_from_args", "format_profile", "write_output", "write_csv_output", "check_csv_output",
+           "medium_from_args", "add_geometry_arguments", "geometry_from_args", "side_from_args", "check_model_side",
+           "models_with_side", "geometry_words",
+           "format_profile", "write_output", "write_csv_output", "check_csv_output",
            "profile_comment", "add_model_commands", "add_profile_source",
            "allow_negative_ranges", "parse_count", "check_writable", "plural", "COMMANDS_GROUP", "EXIT_BAD_INPUT",
            "EXIT_INTERRUPTED"]
@@ -50,7 +53,7 @@ EXIT_INTERRUPTED = 130
 #: an argument that starts like a negative number (-16:16:321, -0.5, -.5, -1e-3) is a value, not an option
 _NEGATIVE_VALUE = re.compile(r"^-\.?\d")
 #: the model-side options of ``profile``, which a profile source (``profile mc``) takes from its own input
-_MODEL_ONLY = ("sigma_s", "sigma_a", "g", "eta", "material", "channel", "theta_i", "y")
+_MODEL_ONLY = ("sigma_s", "sigma_a", "g", "eta", "material", "channel", "theta_i", "y", "thickness", "eta_below")
 
 
 class BadInput(Exception):
@@ -186,6 +189,92 @@ def medium_from_args(args) -> Medium:
                   g=0.0 if args.g is None else args.g, eta=1.0 if args.eta is None else args.eta)
 
 
+def _finite_positive(what: str):
+    """An argparse ``type``: a finite number > 0 (``what`` says what it is), refused at parse time."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = float("nan")
+        if not (np.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"must be {what}, finite and > 0; got {text!r}")
+        return v
+
+    return parse
+
+
+def add_geometry_arguments(p, sides=("reflect", "transmit"), default_side: str = "reflect",
+                           side_help: str = "", thickness_help: str = "") -> None:
+    """The geometry options (:mod:`bssrdf_ref.geometry`): ``--thickness T`` makes the body a slab
+    -T < z < 0 (default the half-space), ``--eta-below E`` the index across its bottom face, and
+    (when ``sides``) ``--side``, the face a quantity is on, among ``sides`` (default None, read by
+    :func:`side_from_args` as ``default_side``). A thickness or index that is not finite and > 0
+    is refused as the options are parsed."""
+    g = p.add_argument_group("geometry (default the half-space z < 0)")
+    g.add_argument("--thickness", type=_finite_positive("a length in the medium's unit (the reciprocal unit of σ)"),
+                   metavar="T", help=thickness_help or "a slab -T < z < 0 of thickness T > 0 in the medium's length "
+                                                       "unit (the reciprocal unit of σ: τ = T σt' mean free paths) "
+                                                       "instead of the half-space")
+    g.add_argument("--eta-below", type=_finite_positive("a relative index n_medium/n_below"), metavar="E",
+                   help="with --thickness: relative index n_medium/n_below across the slab's bottom face, > 0 "
+                        "(default the --eta of the top face)")
+    if sides:
+        g.add_argument("--side", choices=sides, default=None,
+                       help=side_help or f"the face: reflect (the top, Rd) or transmit (a slab's bottom face under "
+                                         f"the entry point, Tt) (default {default_side})")
+
+
+def geometry_from_args(args):
+    """The :class:`~bssrdf_ref.geometry.HalfSpace` or :class:`~bssrdf_ref.geometry.Slab` of
+    ``--thickness`` and ``--eta-below``; ``ValueError`` for ``--eta-below`` without a slab."""
+    thickness, below = getattr(args, "thickness", None), getattr(args, "eta_below", None)
+    if thickness is None:
+        if below is not None:
+            raise ValueError("--eta-below needs --thickness T (it is the index below a slab's bottom face)")
+        return HalfSpace()
+    return Slab(thickness, eta_below=below)
+
+
+def side_from_args(args, geometry, default: str = "reflect") -> str:
+    """``--side`` (``default`` when not given), checked against ``geometry``: ``ValueError`` for a
+    side the half-space lacks."""
+    side = getattr(args, "side", None) or default
+    if side not in geometry.sides and side != "both":
+        raise ValueError(f"--side {side} needs a slab (--thickness T): the half-space has one face, reflect")
+    if side == "both" and geometry.kind == "halfspace":
+        raise ValueError("--side both needs a slab (--thickness T): the half-space has one face, reflect")
+    return side
+
+
+def models_with_side(geometry, side: str) -> list[str]:
+    """The registered models that give the exitance on ``side`` of ``geometry`` (from their cards:
+    no model module is imported)."""
+    from .models import model_names
+    from .models.cards import model_card
+
+    return [n for n in model_names() if side == "reflect" or geometry.kind in model_card(n).geometries]
+
+
+def check_model_side(model, geometry, side: str, option: str = "--side") -> None:
+    """``ValueError`` naming the models that have ``side`` when ``model`` lacks it on ``geometry``."""
+    if model.supports(geometry, side):
+        return
+    have = models_with_side(geometry, side)
+    raise ValueError(f"{option} {side}: model {model.name} has no transmittance (it is derived for the "
+                     f"{' and the '.join(model.geometries)}; on a {geometry.describe()} it gives its half-space "
+                     f"reflectance only); the models with a transmittance: {', '.join(have) or 'none'}")
+
+
+def geometry_words(geometry, side: str) -> str:
+    """The ``key=value`` words of a slab and a side on a CSV's ``#`` line (``compare --csv`` reads
+    them back); none for the half-space, whose lines are as they were before slabs."""
+    if geometry.kind == "halfspace":
+        return ""
+    below = "" if geometry.eta_below is None else f" eta_below={float(geometry.eta_below)!r}"
+    return f" side={side} thickness={float(geometry.thickness)!r}{below}"
+
+
 def write_output(text: str, output: str | None, out=None) -> None:
     """Write ``text`` to the file ``output``, or to ``out`` (default stdout) when it is None."""
     if output is None:
@@ -213,13 +302,14 @@ def check_csv_output(args) -> None:
             check_writable(sidecar_path(output), "--output")
 
 
-def profile_comment(source: str, what: str, medium: Medium, theta_i: float) -> str:
+def profile_comment(source: str, what: str, medium: Medium, theta_i: float, geometry=None,
+                    side: str = "reflect") -> str:
     """The ``#`` line that ``--comments`` puts before a profile CSV's header: ``source`` (``profile
-    MODEL``), what the values are, and the medium and angle as ``key=value`` words, which
-    ``compare --csv`` reads back."""
+    MODEL``), what the values are, and the medium and angle as ``key=value`` words, on a slab also
+    the side and the thickness (:func:`geometry_words`), which ``compare --csv`` reads back."""
     m = medium
     return (f"# {source}: {what}; sigma_s={float(m.sigma_s)!r} sigma_a={float(m.sigma_a)!r} g={float(m.g)!r} "
-            f"eta={float(m.eta)!r} theta_i={float(theta_i)!r}")
+            f"eta={float(m.eta)!r} theta_i={float(theta_i)!r}" + geometry_words(geometry or HalfSpace(), side))
 
 
 def write_csv_output(text: str, output: str | None, provenance: dict, comment: str | None = None, out=None) -> None:
@@ -240,14 +330,18 @@ def write_csv_output(text: str, output: str | None, provenance: dict, comment: s
         raise ValueError(f"--output {output}: cannot be written ({exc.strerror or exc})") from None
 
 
-def format_profile(fmt: str, model: str, medium: Medium, theta_i: float, x, y, rd, rd_stderr=None) -> str:
-    """CSV (header ``x,y,rd[,rd_stderr]`` on line 1) or JSON text of one profile."""
+def format_profile(fmt: str, model: str, medium: Medium, theta_i: float, x, y, rd, rd_stderr=None, geometry=None,
+                   side: str = "reflect") -> str:
+    """CSV (header ``x,y,rd[,rd_stderr]`` on line 1) or JSON text of one profile; ``rd`` is the
+    exitance on ``side`` of ``geometry`` (on a slab the JSON says which: ``geometry``, ``side``)."""
     x, y, rd = (np.asarray(a, dtype=float) for a in np.broadcast_arrays(x, y, rd))
     cols = {"x": x, "y": y, "rd": rd}
     if rd_stderr is not None:
         cols["rd_stderr"] = np.broadcast_to(np.asarray(rd_stderr, dtype=float), x.shape)
     if fmt == "json":
         doc = {"model": model, "medium": medium.as_dict(), "theta_i": theta_i}
+        if geometry is not None and geometry.kind != "halfspace":
+            doc.update({"geometry": geometry.to_dict(), "side": side})
         doc.update({k: [float(v) for v in a] for k, a in cols.items()})
         return json.dumps(doc, indent=1) + "\n"
     lines = [",".join(cols)]
@@ -276,8 +370,8 @@ def _cmd_profile(args) -> int:
         run, _ = sources[args.model]
         given = [d for d in _MODEL_ONLY if getattr(args, d, None) is not None]
         if given:
-            raise ValueError(f"--{given[0].replace('_', '-')} is not for 'profile {args.model}' (it reads the medium "
-                             "and angle from its input)")
+            raise ValueError(f"--{given[0].replace('_', '-')} is not for 'profile {args.model}' (it reads the medium, "
+                             "angle and geometry from its input)")
         return run(args)
     for name, (_, dests) in sources.items():
         given = [d for d in dests if getattr(args, d, None) is not None]
@@ -285,21 +379,30 @@ def _cmd_profile(args) -> int:
             raise ValueError(f"--{given[0].replace('_', '-')} is only for 'profile {name}'")
     from .models import get_model
 
+    geometry = geometry_from_args(args)
+    side = side_from_args(args, geometry)
     model = get_model(args.model)
+    check_model_side(model, geometry, side)
     medium = medium_from_args(args)
     check_csv_output(args)
     theta_i = 0.0 if args.theta_i is None else args.theta_i
     x = parse_range(args.x, "x") if args.x is not None else np.linspace(-16.0, 16.0, 321)
     y = _parse_values("0" if args.y is None else args.y, "y")
     x, y = (a.ravel() for a in np.meshgrid(x, y))  # one line of x per y
-    rd = model.rd(medium, x, y, theta_i)
-    text = format_profile(args.format, model.name, medium, theta_i, x, y, rd)
+    if geometry.kind == "halfspace":
+        rd = model.rd(medium, x, y, theta_i)
+    else:
+        rd = model.exitance(medium, x, y, theta_i, geometry, side)
+    text = format_profile(args.format, model.name, medium, theta_i, x, y, rd, geometry=geometry, side=side)
     if args.format != "csv":
         write_output(text, args.output)
         return 0
     provenance = {"command": f"profile {model.name}", "model": model.name, "values": "point values",
                   "medium": medium.as_dict(), "theta_i": float(theta_i)}
-    comment = profile_comment(f"profile {model.name}", "point values", medium, theta_i) if args.comments else None
+    if geometry.kind != "halfspace":
+        provenance.update({"geometry": geometry.to_dict(), "side": side})
+    comment = (profile_comment(f"profile {model.name}", "point values", medium, theta_i, geometry, side)
+               if args.comments else None)
     write_csv_output(text, args.output, provenance, comment)
     return 0
 
@@ -308,13 +411,37 @@ def _cmd_total(args) -> int:
     from .integrate import plane_integral
     from .models import get_model
 
+    geometry = geometry_from_args(args)
+    side = side_from_args(args, geometry)
     model = get_model(args.model)
+    check_model_side(model, geometry, side)
     medium = medium_from_args(args)
-    if model.has_total:
-        value, how = model.total(medium, args.theta_i), "model-total"
+    if geometry.kind == "halfspace":
+        if model.has_total:
+            value, how = model.total(medium, args.theta_i), "model-total"
+        else:
+            value, how = plane_integral(model, medium, args.theta_i), "plane-integral"
+        print(f"{value:.10g} {how}")
+        return 0
+    from .models import DomainWarning
+
+    with warnings.catch_warnings(record=True) as seen:  # the line below says what the geometry warning says
+        warnings.simplefilter("always", DomainWarning)
+        if model.has_total_on(geometry):
+            value, how = model.total_on(medium, args.theta_i, geometry, side), "model-total"
+        else:
+            value, how = plane_integral(model, medium, args.theta_i, geometry=geometry, side=side), "plane-integral"
+    geometry_notes = set() if model.derived_for(geometry) else set(model.geometry_issues(geometry, medium))
+    for w in seen:
+        if str(w.message).split(": ", 1)[-1] not in geometry_notes:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    quantity = "total diffuse reflectance R" if side == "reflect" else "total diffuse transmittance T"
+    if model.derived_for(geometry):
+        what = f"{quantity} of the {geometry.describe()}"
     else:
-        value, how = plane_integral(model, medium, args.theta_i), "plane-integral"
-    print(f"{value:.10g} {how}")
+        what = (f"its half-space {quantity}: model {model.name} is derived for the half-space and ignores the "
+                "slab's thickness")
+    print(f"{value:.10g} {how} ({side}: {what})")
     return 0
 
 
@@ -323,8 +450,11 @@ _EXAMPLES = {
     "profile": "examples:\n  bssrdf-ref profile standard-dipole --sigma-s 1 --sigma-a 0.01 --x -16:16:321\n"
                "  bssrdf-ref profile directional-dipole --material marble --channel r --theta-i 45 --format json\n"
                "  bssrdf-ref profile better-dipole --sigma-s 1 --sigma-a 0.01 --output c.csv  # + c.csv.json\n"
-               "  bssrdf-ref profile mc --run run.npz --x -16:16:65 --order single",
-    "total": "example:\n  bssrdf-ref total better-dipole --sigma-s 1 --sigma-a 0.01 --eta 1.3",
+               "  bssrdf-ref profile multipole --sigma-s 0.9 --sigma-a 0.1 --thickness 2 --side transmit --x -8:8:161\n"
+               "  bssrdf-ref profile mc --run run.npz --x -16:16:65 --order single\n"
+               "  bssrdf-ref profile mc --run slab.npz --side transmit --output t.csv   # a slab run's bottom face",
+    "total": "examples:\n  bssrdf-ref total better-dipole --sigma-s 1 --sigma-a 0.01 --eta 1.3\n"
+             "  bssrdf-ref total multipole --sigma-s 0.9 --sigma-a 0.1 --eta 1.3 --thickness 2 --side transmit",
 }
 
 
@@ -363,11 +493,15 @@ def add_model_commands(subparsers) -> None:
                                epilog=_EXAMPLES["models"])
     sp.set_defaults(func=_cmd_models)
 
-    sp = subparsers.add_parser("profile", help="dump one model's Rd(x, y) along x", epilog=_EXAMPLES["profile"])
+    sp = subparsers.add_parser("profile", help="dump one model's Rd(x, y) along x (or a slab's Tt(x, y))",
+                               epilog=_EXAMPLES["profile"])
     sp.add_argument("model", metavar="MODEL", help="a registered model name (see 'bssrdf-ref models'), or 'mc'")
     add_medium_arguments(sp)
     sp.add_argument("--theta-i", type=float, default=None, metavar="DEG",
                     help="incidence angle in [0, 90) degrees (default 0)")
+    add_geometry_arguments(sp, side_help="the face: reflect (the top face, Rd; every model) or transmit (a slab's "
+                                         "bottom face, Tt(x, y) under the entry point; 'profile mc' dumps a slab "
+                                         "run's bottom face) (default reflect)")
     sp.add_argument("--x", metavar="START:STOP:N", help="points along x, both ends included (default -16:16:321)")
     sp.add_argument("--y", default=None, metavar="Y",
                     help="the y of every point (default 0), or START:STOP:N for one line of --x per y")
@@ -381,10 +515,14 @@ def add_model_commands(subparsers) -> None:
                          "skip comments, such as pandas' read_csv(comment='#'))")
     sp.set_defaults(func=_cmd_profile)
 
-    sp = subparsers.add_parser("total", help="total diffuse reflectance of a model", epilog=_EXAMPLES["total"])
+    sp = subparsers.add_parser("total", help="total diffuse reflectance of a model (or a slab's transmittance)",
+                               epilog=_EXAMPLES["total"])
     sp.add_argument("model", metavar="MODEL", help="a registered model name (see 'bssrdf-ref models')")
     add_medium_arguments(sp)
     sp.add_argument("--theta-i", type=float, default=0.0, metavar="DEG", help="incidence angle in [0, 90) degrees")
+    add_geometry_arguments(sp, side_help="the face: reflect (the total diffuse reflectance R) or transmit (a slab's "
+                                         "total diffuse transmittance T, the unscattered beam not included) "
+                                         "(default reflect)")
     sp.set_defaults(func=_cmd_total)
 
 

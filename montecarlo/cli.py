@@ -20,13 +20,14 @@ import sys
 
 import numpy as np
 
-from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_medium_arguments, add_profile_source, allow_negative_ranges,
-                            check_csv_output, check_writable, medium_from_args, parse_count, plural, write_csv_output,
+from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_geometry_arguments, add_medium_arguments, add_profile_source,
+                            allow_negative_ranges, check_csv_output, check_writable, geometry_from_args,
+                            geometry_words, medium_from_args, parse_count, plural, side_from_args, write_csv_output,
                             write_output)
 from bssrdf_ref.cli import parse_range as parse_points
 from bssrdf_ref.render.cli import RenderSource, add_render_source
 
-__all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace",
+__all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace", "check_serves",
            "add_profile_mc_options", "run_profile_mc", "load_run", "bins_provenance", "bins_comment",
            "check_run_options", "check_floor", "parse_range", "allow_negative_ranges", "technique_line"]
 
@@ -35,6 +36,7 @@ TRACE_EXAMPLE = """example:
   bssrdf-ref trace --material marble --channel r --photons 200000 --grid=-8.25:8.25:33 --output marble.npz
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.1 --theta-i 45 --target-error 0.02 --time-limit 60 --output run.npz
   bssrdf-ref trace --sigma-s 3 --sigma-a 0.7 --g 0.9 --theta-i 80 --photons 4e6 --optimize total --output t.npz
+  bssrdf-ref trace --sigma-s 0.9 --sigma-a 0.1 --eta 1.3 --thickness 2 --photons 1e6 --output slab.npz
 """
 
 
@@ -73,10 +75,11 @@ def parse_range(text: str, name: str = "--x") -> tuple[float, float, int]:
 def add_trace_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``trace`` subcommand to ``subparsers``; returns its parser."""
     p = subparsers.add_parser(
-        "trace", help="trace photons into a half-space and store the run (Rd with standard errors)",
-        description="Trace a pencil beam into a homogeneous half-space with the numba photon tracer and store "
-                    "the tallies (docs/design.md §1: exitance per unit area per unit incident power) with "
-                    "batch-means standard errors as an .npz + .json run.",
+        "trace", help="trace photons into a half-space or a slab and store the run (Rd, Tt with standard errors)",
+        description="Trace a pencil beam into a homogeneous half-space (or a slab, --thickness) with the numba "
+                    "photon tracer and store the tallies (docs/design.md §1: exitance per unit area per unit "
+                    "incident power; on a slab on both faces) with batch-means standard errors as an .npz + .json "
+                    "run.",
         epilog=TRACE_EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_trace_arguments(p)
     return p
@@ -90,7 +93,8 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--photons", type=parse_count, default=None,
                    help="number of photons (>= batches); with --target-error the first round (default 1024 per batch)")
     p.add_argument("--seed", type=int, default=0, help="non-negative seed (default 0)")
-    t = p.add_argument_group("tallies")
+    add_geometry_arguments(p, sides=())
+    t = p.add_argument_group("tallies (on a slab each on both faces: the bottom face's centred under the entry point)")
     t.add_argument("--grid", default="-16.25:16.25:65",
                    help="plane-of-incidence bin edges START:STOP:N (default -16.25:16.25:65, bins of 0.5)")
     t.add_argument("--strip-width", type=float, default=0.5, help="width in y of the plane-of-incidence bins (0.5)")
@@ -177,6 +181,24 @@ def variance_from_args(args, choice: dict):
     return variance.parse(args.variance)
 
 
+def check_serves(args, var, geometry) -> None:
+    """Refuse, in one line naming the option, a variance technique that cannot serve ``geometry``
+    (:func:`montecarlo.variance.serves`), listing those that can."""
+    from . import variance
+
+    cfg = variance.configuration(var)
+    if cfg is None:
+        return
+    try:
+        variance.serves(cfg, geometry)
+    except ValueError:
+        can = ["none"] + [n for n in variance.names() if n != "stored"
+                          and geometry.kind in variance.TECHNIQUES[n].TECHNIQUE.geometries]
+        option = "--variance" if args.variance is not None else ("--split" if args.split else "the rule's pick")
+        raise ValueError(f"{option} {cfg.name}: cannot serve a {geometry.describe()} ({cfg.geometry_note}); on a "
+                         f"{geometry.kind} use --variance {', '.join(can[:-1])} or {can[-1]}") from None
+
+
 def target_from_args(args):
     """The :class:`montecarlo.Target` of ``--target-error/--floor/--target-total/--target-flagged/--time-limit``, or
     None; ``ValueError`` naming the option as typed."""
@@ -243,13 +265,16 @@ def run_trace(args, out=None) -> int:
 
     out = sys.stdout if out is None else out
     check_run_options(args)
+    geometry = geometry_from_args(args)
     medium = medium_from_args(args)
     target = target_from_args(args)
     grid = parse_range(args.grid, "--grid")
-    choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])), optimize=args.optimize)
+    choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])), optimize=args.optimize,
+                    geometry=geometry)
     spec = tallies_from_args(args, choice)
     check_floor(target, spec)
     var = variance_from_args(args, choice)
+    check_serves(args, var, geometry)
     opt = {k: getattr(args, k) for k in ("absorption", "boundary", "max_events", "batches") if getattr(args, k) is not None}
     opt = {k: opt.get(k, DEFAULTS[k]) for k in ("absorption", "boundary", "max_events", "batches")}
     for p in run_paths(check_writable(args.output)):  # the .npz and the .json manifest beside it
@@ -259,7 +284,7 @@ def run_trace(args, out=None) -> int:
     try:
         with scheduler(args.scheduler) as client:
             res = simulate(medium, args.theta_i, args.photons, args.seed, tallies=spec, threads=args.threads,
-                           progress=not args.quiet, variance=var, target=target, client=client,
+                           progress=not args.quiet, variance=var, target=target, client=client, geometry=geometry,
                            **opt)
     except NoBinsCounted as exc:
         raise ValueError(f"--floor {exc.floor:g}: {exc}; nothing was saved") from None
@@ -279,6 +304,12 @@ def run_trace(args, out=None) -> int:
              else plural(s["threads"], "thread"))
     print(f"Rd total = {t:.6g} ± {te:.2g}  (single {res.total('single')[0]:.6g}, multiple "
           f"{res.total('multiple')[0]:.6g}; specular {res.energy()['specular'][0]:.6g} not included)", file=out)
+    if "transmit" in res.sides:
+        tt, tte = res.total(side="transmit")
+        print(f"Tt total = {tt:.6g} ± {tte:.2g}  (single {res.total('single', 'transmit')[0]:.6g}, multiple "
+              f"{res.total('multiple', 'transmit')[0]:.6g}; unscattered "
+              f"{res.energy()['unscattered_transmitted'][0]:.6g} not included) through the bottom face of the "
+              f"{res.geometry.describe()}", file=out)
     why = " (the cluster lost its workers: partial run)" if ran.get("lost") else " (interrupted: partial run)"
     print(f"{res.photons} photons{why if res.partial else ''} in {s['runtime_s']:.2f} s "
           f"on {where}: {s['photons_per_s']:.3g} photons/s, {s['events_per_s']:.3g} events/s", file=out)
@@ -336,10 +367,13 @@ def add_profile_mc_options(group) -> None:
                             "(normal incidence); default plane_nee, else plane_strip, else radial")
 
 
-def profile_from_run(res, x_range=None, order="all", tally=None):
-    """(x, rd, rd_stderr, tally name) of a Result, at the bin centres or at the points of ``x_range``."""
+def profile_from_run(res, x_range=None, order="all", tally=None, side="reflect"):
+    """(x, rd, rd_stderr, tally name) of a Result on ``side``, at the bin centres or at the points
+    of ``x_range``."""
+    from .tallies import tally_name
+
     choices = ("plane_nee", "plane_strip", "plane_sector", "radial")
-    have = [t for t in choices if f"{t}/all" in res.arrays]
+    have = [t for t in choices if f"{tally_name(t, side)}/all" in res.arrays]
     if tally is None:
         tally = next((t for t in have if t != "radial" or res.theta_i == 0.0), None)
         if tally is None:
@@ -349,14 +383,14 @@ def profile_from_run(res, x_range=None, order="all", tally=None):
         raise ValueError(f"--tally {tally}: the run has no such tally; it has {', '.join(have) or 'none'}")
     if tally == "radial" and res.theta_i != 0.0:
         raise ValueError(f"--tally radial gives Rd(x, 0) only at theta_i = 0; this run has theta_i = {res.theta_i:g}")
-    xc, rd, se = res.plane_profile(order=order, tally=tally)
+    xc, rd, se = res.plane_profile(order=order, tally=tally, side=side)
     if x_range is None:
         return xc, rd, se, tally
     if tally == "radial":
-        edges = res.arrays["radial/r_edges"]
+        edges = res.arrays[f"{tally_name('radial', side)}/r_edges"]
         lo, hi = -edges[-1], edges[-1]
     else:
-        edges = res.arrays[f"{tally}/x_edges"]
+        edges = res.arrays[f"{tally_name(tally, side)}/x_edges"]
         lo, hi = edges[0], edges[-1]
     start, stop, n = x_range
     if start < lo or stop > hi:
@@ -393,16 +427,17 @@ def bins_provenance(res, tally: str, binned: bool = True) -> dict:
     return out
 
 
-def bins_comment(res, tally: str, binned: bool = True) -> str:
+def bins_comment(res, tally: str, binned: bool = True, side: str = "reflect") -> str:
     """The ``#`` line that ``profile mc --comments`` puts before the header: its values are bin
-    averages, over which bins (:func:`bins_provenance`), of which medium and angle (``key=value``
-    words, read back by ``compare --csv``)."""
+    averages, over which bins (:func:`bins_provenance`), of which medium and angle, on a slab also
+    which side and thickness (``key=value`` words, read back by ``compare --csv``)."""
     m = res.medium
     b = bins_provenance(res, tally, binned)
     words = " ".join(f"{'bins' if k == 'tally' else k}={v!r}" if isinstance(v, float)
                      else f"{'bins' if k == 'tally' else k}={v}" for k, v in b.items() if k != "points")
     return (f"# profile mc: bin averages, not point values; {words} points={b['points']}; sigma_s={float(m.sigma_s)!r} "
-            f"sigma_a={float(m.sigma_a)!r} g={float(m.g)!r} eta={float(m.eta)!r} theta_i={float(res.theta_i)!r}")
+            f"sigma_a={float(m.sigma_a)!r} g={float(m.g)!r} eta={float(m.eta)!r} theta_i={float(res.theta_i)!r}"
+            + geometry_words(res.geometry, side))
 
 
 def _bins_text(b: dict) -> str:
@@ -443,6 +478,10 @@ def run_profile_mc(args, out=None) -> int:
         raise ValueError("profile mc needs --run RUN.npz (a run stored by `bssrdf-ref trace`)")
     check_csv_output(args)
     res = load_run(run)
+    side = getattr(args, "side", None) or "reflect"
+    if side not in res.sides:
+        raise ValueError(f"--side {side}: run {run} is of a {res.geometry.describe()}, whose faces are "
+                         f"{', '.join(res.sides)}")
     x_arg = getattr(args, "x", None)
     x_range = None if x_arg is None else parse_range(x_arg, "--x")
     order = getattr(args, "order", None) or "all"
@@ -451,9 +490,10 @@ def run_profile_mc(args, out=None) -> int:
     views = res.tallies.views()
     if order not in views:
         raise ValueError(f"--order must be one of {', '.join(views)}; got {order!r}")
-    x, rd, se, tally = profile_from_run(res, x_range, order, tally)
+    x, rd, se, tally = profile_from_run(res, x_range, order, tally, side)
     y = np.zeros_like(x)
     bins = bins_provenance(res, tally, binned=x_range is None)
+    slab = {} if res.geometry.kind == "halfspace" else {"geometry": res.geometry.to_dict(), "side": side}
     if fmt == "csv":
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
@@ -463,19 +503,20 @@ def run_profile_mc(args, out=None) -> int:
         output = getattr(args, "output", None)
         comments = bool(getattr(args, "comments", False))
         provenance = {"command": "profile mc", "model": "mc", "values": "bin averages", "bins": bins,
-                      "medium": res.medium.as_dict(), "theta_i": float(res.theta_i), "order": order,
+                      "medium": res.medium.as_dict(), "theta_i": float(res.theta_i), **slab, "order": order,
                       "run": {"file": str(run), "photons": res.photons, "seed": res.seed, "partial": res.partial}}
         if output is None and not comments and out is None:
-            print(f"bssrdf-ref: note: the values are bin averages ({_bins_text(bins)}), not point values; the CSV "
-                  "does not say so: --output FILE says it in FILE.json, --comments on a '#' line", file=sys.stderr)
+            face = "" if not slab else f" on the {side} side of the {res.geometry.describe()}"
+            print(f"bssrdf-ref: note: the values are bin averages ({_bins_text(bins)}){face}, not point values; "
+                  "the CSV does not say so: --output FILE says it in FILE.json, --comments on a '#' line", file=sys.stderr)
         write_csv_output(buf.getvalue(), output, provenance,
-                         bins_comment(res, tally, binned=x_range is None) if comments else None, out)
+                         bins_comment(res, tally, binned=x_range is None, side=side) if comments else None, out)
         return 0
     else:
         def js(a):  # JSON has no NaN: a missing standard error (a 1-batch partial run) becomes null
             return [float(v) if math.isfinite(v) else None for v in a]
 
-        doc = {"model": "mc", "medium": res.medium.as_dict(), "theta_i": res.theta_i,
+        doc = {"model": "mc", "medium": res.medium.as_dict(), "theta_i": res.theta_i, **slab,
                "x": js(x), "y": js(y), "rd": js(rd), "rd_stderr": js(se), "values": "bin averages", "bins": bins,
                "order": order, "tally": tally, "photons": res.photons, "seed": res.seed,
                "partial": res.partial, "run": str(run)}

@@ -9,18 +9,22 @@ above this one adds outputs to ``compare`` through :func:`add_compare_output` (`
 
 from __future__ import annotations
 
+import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from bssrdf_ref.cli import EXIT_BAD_INPUT
+from bssrdf_ref.cli import EXIT_BAD_INPUT, add_geometry_arguments
 from bssrdf_ref.numtext import signed
 
-__all__ = ["add_commands", "run_scenes", "run_compare", "add_compare_output", "CompareOutcome", "reference_of_run"]
+__all__ = ["add_commands", "run_scenes", "run_compare", "add_compare_output", "CompareOutcome", "reference_of_run",
+           "check_geometry_options", "geometry_text", "scene_line"]
 
 _EXAMPLES = {
-    "scenes": "example:\n  bssrdf-ref scenes",
+    "scenes": "examples:\n  bssrdf-ref scenes\n"
+              "  bssrdf-ref scenes --geometry slab    # the slabs, with T and τ = T σt'",
     "compare": "examples:\n  bssrdf-ref compare directional-dipole --scene paper-sa0p01-t45-eta1\n"
                "  bssrdf-ref profile burley --sigma-s 1 --sigma-a 0.01 --x -16:16:641 --output burley.csv\n"
                "  bssrdf-ref compare --csv burley.csv --scene paper-sa0p01-t0-eta1\n"
@@ -28,7 +32,11 @@ _EXAMPLES = {
                "      --x -16.5:16.5:661 --y 0:0.25:9 > dd.csv      # lines across the 0.5-wide strip\n"
                "  bssrdf-ref compare --csv dd.csv --scene paper-sa0p01-t45-eta1\n"
                "  bssrdf-ref trace --sigma-s 2 --sigma-a 0.05 --g 0.8 --eta 1.4 --photons 1e6 --output run.npz\n"
-               "  bssrdf-ref compare photon-beam-diffusion --run run.npz --plot pbd.png   # your own medium",
+               "  bssrdf-ref compare photon-beam-diffusion --run run.npz --plot pbd.png   # your own medium\n"
+               "  bssrdf-ref compare multipole --scene slab-ap0p9-tau2-t0-eta1p3 --side transmit\n"
+               "  bssrdf-ref trace --sigma-s 0.9 --sigma-a 0.1 --thickness 2 --photons 1e6 --output slab.npz\n"
+               "  bssrdf-ref profile mc --run slab.npz --side transmit --output t.csv\n"
+               "  bssrdf-ref compare --csv t.csv --run slab.npz --side transmit",
 }
 
 
@@ -48,16 +56,45 @@ class CompareOutcome:
     x_line: np.ndarray
     rd_line: np.ndarray
     binned: bool = False  # the curve's values are bin averages (a dump of the reference's bins)
+    side: str = "reflect"  # the face compared: reflect (Rd), or transmit (a slab's Tt)
+
+
+def geometry_text(sc) -> str:
+    """The scene's body: ``half-space``, or ``slab T=2 (τ=2)`` with T in the medium's length unit
+    and τ = T σt' in mean free paths (and the index below where it differs)."""
+    g = sc.geometry
+    if g.kind == "halfspace":
+        return "half-space"
+    below = "" if g.eta_below is None else f", η below {g.eta_below:g}"
+    return f"slab T={g.thickness:g} (τ={g.thickness / sc.medium.mean_free_path:.3g}{below})"
+
+
+def scene_line(sc, stored: bool) -> str:
+    """One line of ``bssrdf-ref scenes``: name, regime, θi, medium, body, target or budget, and
+    whether the reference is stored; columns aligned."""
+    what = f"{sc.material}/{sc.channel}" if sc.material else \
+        f"σs={sc.medium.sigma_s:g} σa={sc.medium.sigma_a:g} g={sc.medium.g:g} η={sc.medium.eta:g}"
+    t = sc.target()
+    if t is None:
+        budget = f"{sc.photons:,d} photons"
+    else:
+        share = "every bin" if t.fraction == 1.0 else f"{t.fraction:.0%} of bins"
+        budget = f"{t.error:.0%} in {share}" + ("" if t.total_error is None else f", total {t.total_error:.1%}") \
+            + ("" if t.max_flagged is None else f", flagged <= {t.max_flagged:.0%}")
+    return (f"{sc.name:38s} {sc.regime:12s} θi={sc.theta_i:4.0f}°  {what:32s} {geometry_text(sc):20s} {budget:30s} "
+            f"{'stored' if stored else 'missing'}")
 
 
 def run_scenes(args) -> int:
-    """``bssrdf-ref scenes``: one line per catalogue scene, and whether its reference is stored."""
+    """``bssrdf-ref scenes``: one line per catalogue scene (of ``--geometry``), and whether its
+    reference is stored."""
     from .catalogue import scenes
     from .store import stored
 
-    have = set(stored())
-    for sc in scenes().values():
-        print(f"{sc.describe()}  {'stored' if sc.name in have else 'missing'}")
+    kind = getattr(args, "geometry", None) or "all"
+    have = set(stored(geometry=kind))
+    for sc in scenes(geometry=kind).values():
+        print(scene_line(sc, sc.name in have))
     return 0
 
 
@@ -76,65 +113,104 @@ def _describe(ref) -> str:
     return ref.scene.describe().split(None, 1)[1].strip()
 
 
-def _against(ref, run) -> str:
+def _face(ref, side: str) -> str:
+    """``''`` on the half-space; on a slab which face is compared."""
+    if ref.scene.geometry.kind == "halfspace":
+        return ""
+    return ", the reflect side (top face, Rd)" if side == "reflect" else \
+        ", the transmit side (bottom face, Tt, under the entry point)"
+
+
+def _against(ref, run, side: str = "reflect") -> str:
     if run is None:
-        return f"on scene {ref.scene.name} ({_describe(ref)})"
+        return f"on scene {ref.scene.name} ({_describe(ref)}){_face(ref, side)}"
     res = ref.result
     m = res.medium
-    return (f"on run {run} (σs={m.sigma_s:g} σa={m.sigma_a:g} g={m.g:g} η={m.eta:g}, θi={res.theta_i:g}°, "
+    body = "" if res.geometry.kind == "halfspace" else f", {res.geometry.describe()}"
+    return (f"on run {run} (σs={m.sigma_s:g} σa={m.sigma_a:g} g={m.g:g} η={m.eta:g}, θi={res.theta_i:g}°{body}, "
             f"{res.photons:,d} photons{', partial' if res.partial else ''}, {ref.plane_tally} bins "
-            f"{ref.x_edges[0]:g}:{ref.x_edges[-1]:g}:{ref.x_edges.size - 1} x strip {ref.strip_width:g})")
+            f"{ref.x_edges[0]:g}:{ref.x_edges[-1]:g}:{ref.x_edges.size - 1} x strip {ref.strip_width:g})"
+            f"{_face(ref, side)}")
 
 
-def _require_bins(c, ref, run) -> None:
+def _require_bins(c, ref, run, side: str = "reflect") -> None:
     if c.bins == 0:
         what = f"run {run}" if run is not None else f"scene {ref.scene.name}"
-        raise ValueError(f"{'--run' if run is not None else '--scene'} {run or ref.scene.name}: no bin of {what} is "
-                         "precise enough to compare (relative standard error < 5% with |x| in [0.5, 16] mean free "
+        face = "" if side == "reflect" else f"'s {side} side"
+        raise ValueError(f"{'--run' if run is not None else '--scene'} {run or ref.scene.name}: no bin of {what}{face} "
+                         "is precise enough to compare (relative standard error < 5% with |x| in [0.5, 16] mean free "
                          "paths, not flagged heavy-tailed)")
 
 
-def _compare_model(name: str, ref, run=None) -> CompareOutcome:
+@contextmanager
+def _warnings_once(said: set):
+    """Re-emit each distinct warning of the block once, but those whose text (after the model's
+    name) is in ``said``: the output says them in a line of its own."""
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("default")  # once per place: "always" would cost the timed profile milliseconds
+        yield
+    shown = set()
+    for w in seen:
+        text = str(w.message)
+        if text in shown or text.split(": ", 1)[-1] in said:
+            continue
+        shown.add(text)
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+def _compare_model(name: str, ref, run=None, side: str = "reflect") -> CompareOutcome:
     from bssrdf_ref.models import get_model
 
     from .compare import compare_model, model_curve, reference_order
 
     model = get_model(name)
-    curve = model_curve(model, ref)
-    c = compare_model(model, ref, curve=curve)
-    _require_bins(c, ref, run)
+    sc = ref.scene
+    ignores = sc.geometry.kind != "halfspace" and not model.derived_for(sc.geometry)
+    with _warnings_once(set(model.geometry_issues(sc.geometry, sc.medium)) if ignores else set()):
+        curve = model_curve(model, ref, side=side)
+        c = compare_model(model, ref, curve=curve, side=side)
+    _require_bins(c, ref, run, side)
     total = "n/a" if c.total_rel_error is None else f"{signed(100 * c.total_rel_error, 2)}%"
-    print(f"model {model.name} {_against(ref, run)}")
+    print(f"model {model.name} {_against(ref, run, side)}")
     _print_metrics(c)
-    ref_total, ref_err = ref.result.total(reference_order(model))
+    ref_total, ref_err = ref.result.total(reference_order(model), side)
     model_total = ref_total * (1.0 + c.total_rel_error)
     print(f"  total             {model_total:.5f} vs reference {ref_total:.5f} ± {ref_err:.5f} ({total})")
     print(f"  profile time      {1e3 * c.seconds:.3f} ms for {ref.x.size} points")
+    if ignores:
+        print(f"  note              {model.name} is a half-space model: its reflectance ignores the slab's thickness")
     e = ref.x_edges
     x_line = np.linspace(e[0], e[-1], 40 * (e.size - 1) + 1)
-    sc = ref.scene
+    if sc.geometry.kind == "halfspace":
+        line = model.rd(sc.medium, x_line, 0.0, sc.theta_i)
+    else:
+        with warnings.catch_warnings():  # said above, once
+            warnings.simplefilter("ignore")
+            line = model.exitance(sc.medium, x_line, 0.0, sc.theta_i, sc.geometry, side)
     return CompareOutcome(ref, model.name, model.label, True, curve, c, None, x_line,
-                          np.asarray(model.rd(sc.medium, x_line, 0.0, sc.theta_i), dtype=float))
+                          np.asarray(line, dtype=float), side=side)
 
 
-def _compare_csv(path: str, ref, run=None) -> CompareOutcome:
+def _compare_csv(path: str, ref, run=None, side: str = "reflect") -> CompareOutcome:
     from .curves import bin_values, compare_curve, read_curve_csv
 
     curve = read_curve_csv(path)
-    c, z = compare_curve(curve, ref)
-    _require_bins(c, ref, run)
+    c, z = compare_curve(curve, ref, side=side)
+    _require_bins(c, ref, run, side)
     own = bin_values(curve, ref)
     lines = len(curve.ys)
-    print(f"curve {path} ({curve.points} points on {lines} line{'s' if lines > 1 else ''} of y) {_against(ref, run)}")
+    print(f"curve {path} ({curve.points} points on {lines} line{'s' if lines > 1 else ''} of y) "
+          f"{_against(ref, run, side)}")
     _print_metrics(c)
     if z is not None:
         zu = z[np.isfinite(z)]
         rms = float(np.sqrt(np.mean(zu**2))) if zu.size else float("nan")
         print(f"  RMS z-score       {rms:.2f} ((curve - reference) / both standard errors; about 1 when they agree)")
     what = "the run's" if run is not None else "the scene's"
-    if curve.stated:
-        print("  stated in file    " + " ".join(f"{k}={v:g}" for k, v in curve.stated.items())
-              + f" (in {curve.stated_in}; {what})")
+    if curve.stated or curve.geometry:
+        words = [f"{k}={v:g}" for k, v in curve.stated.items()]
+        words += [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in (curve.geometry or {}).items()]
+        print("  stated in file    " + " ".join(words) + f" (in {curve.stated_in}; {what})")
     else:
         print(f"  stated in file    nothing (no sidecar {Path(path).name}.json: 'profile --output' writes one, and its "
               f"medium and angle are checked against {what})")
@@ -149,6 +225,9 @@ def _compare_csv(path: str, ref, run=None) -> CompareOutcome:
     if own is None and curve.rd_stderr is not None and not curve.stated_in:
         print("  note              taken as point values: nothing says these values with rd_stderr are bin averages "
               "(a 'profile mc' dump says so in its sidecar: dump it with --output FILE)")
+    if ref.scene.geometry.kind != "halfspace" and "thickness" not in (curve.geometry or {}):
+        print(f"  note              the file states no slab: taken as the {side} side of the "
+              f"{ref.scene.geometry.describe()}")
     if own is None and lines == 1 and ref.scene.theta_i > 0:
         print(f"  note              one line at y = 0: across the strip the curve is taken as radially symmetric, "
               f"exact for a radial model; a directional curve needs lines up to |y| = {0.5 * ref.strip_width:g} "
@@ -160,7 +239,7 @@ def _compare_csv(path: str, ref, run=None) -> CompareOutcome:
 
         values = curve_bin_averages(curve, ref)[0]
     return CompareOutcome(ref, str(path), Path(path).name, False, values, c, z, curve.x[0], curve.rd[0],
-                          binned=own is not None)
+                          binned=own is not None, side=side)
 
 
 def reference_of_run(path, option: str = "--run"):
@@ -176,9 +255,36 @@ def reference_of_run(path, option: str = "--run"):
     if res.tallies.plane_nee is None and res.tallies.plane_strip is None:
         raise ValueError(f"{option} {path}: the run has no plane-of-incidence bins (plane_nee or plane_strip) to "
                          "compare on; trace it with --estimator nee, strip or both")
-    sc = Scene(name=f"run {Path(path).name}", regime=regime_of(res.medium, res.theta_i), medium=res.medium,
-               theta_i=res.theta_i, photons=res.photons, seed=res.seed, note=f"the run {path}")
+    sc = Scene(name=f"run {Path(path).name}", regime=regime_of(res.medium, res.theta_i, geometry=res.geometry),
+               medium=res.medium, theta_i=res.theta_i, photons=res.photons, seed=res.seed, geometry=res.geometry,
+               note=f"the run {path}")
     return Reference(sc, res)
+
+
+def check_geometry_options(args, geometry, what: str, option: str, side: str | None = None) -> str:
+    """The side ``--side`` asks for (default reflect; ``side`` instead where given) on ``geometry``,
+    the body of ``what`` (a scene or run named by ``option``): a ``--thickness`` or ``--eta-below``
+    that contradicts it, and a side it lacks, are ``ValueError``."""
+    import math
+
+    t, below = getattr(args, "thickness", None), getattr(args, "eta_below", None)
+    if below is not None and t is None:
+        raise ValueError("--eta-below needs --thickness T (it is the index below a slab's bottom face)")
+    if t is not None:
+        if geometry.kind != "slab":
+            raise ValueError(f"--thickness {t:g}: {what} is a {geometry.describe()}; leave --thickness out with "
+                             f"{option} (it says its geometry)")
+        if not math.isclose(t, geometry.thickness, rel_tol=1e-9):
+            raise ValueError(f"--thickness {t:g} contradicts {what}, a {geometry.describe()} (in the medium's length "
+                             f"unit); leave it out with {option}")
+        if below is not None and not (geometry.eta_below is not None and math.isclose(below, geometry.eta_below,
+                                                                                     rel_tol=1e-9)):
+            raise ValueError(f"--eta-below {below:g} contradicts {what}, a {geometry.describe()}; leave it out with "
+                             f"{option}")
+    side = side or getattr(args, "side", None) or "reflect"
+    if side not in geometry.sides:
+        raise ValueError(f"--side {side}: {what} is a {geometry.describe()}, whose one face is reflect")
+    return side
 
 
 def run_compare(args) -> int:
@@ -191,21 +297,33 @@ def run_compare(args) -> int:
     outputs = getattr(args, "compare_outputs", None) or {}
     for check, _ in outputs.values():
         check(args)
+    model = None
     if args.model is not None:
         from bssrdf_ref.models import get_model
 
-        get_model(args.model)  # an unknown model is bad input, before any file is read
+        model = get_model(args.model)  # an unknown model is bad input, before any file is read
     if args.run is not None:
         ref = reference_of_run(args.run)
+        side = check_geometry_options(args, ref.scene.geometry, f"run {args.run}", "--run")
     else:
         from .catalogue import scene
         from .store import load
 
-        ref = load(scene(args.scene).name)
+        sc = scene(args.scene)
+        side = check_geometry_options(args, sc.geometry, f"scene {sc.name}", "--scene")
+        if model is not None:
+            from bssrdf_ref.cli import check_model_side
+
+            check_model_side(model, sc.geometry, side)  # before the reference is read
+        ref = load(sc.name)
+    if model is not None:
+        from bssrdf_ref.cli import check_model_side
+
+        check_model_side(model, ref.scene.geometry, side)
     if args.csv is not None:
-        outcome = _compare_csv(args.csv, ref, args.run)
+        outcome = _compare_csv(args.csv, ref, args.run, side)
     else:
-        outcome = _compare_model(args.model, ref, args.run)
+        outcome = _compare_model(args.model, ref, args.run, side)
     for _, write in outputs.values():
         write(args, outcome)
     return 0
@@ -225,7 +343,12 @@ def add_compare_output(subparsers, name: str, add_options, check, write) -> None
 def add_commands(subparsers) -> None:
     """Add ``scenes`` and ``compare`` to the ``bssrdf-ref`` subparsers."""
     sp = subparsers.add_parser("scenes", help="list the scene catalogue and which references are stored",
+                               description="One line per catalogue scene: name, regime, θi, medium, body (half-space, "
+                                           "or slab T in the medium's length unit and τ = T σt' in mean free paths), "
+                                           "target and whether its reference is stored.",
                                epilog=_EXAMPLES["scenes"])
+    sp.add_argument("--geometry", choices=("all", "halfspace", "slab"), default="all",
+                    help="list only the scenes of this body (default all)")
     sp.set_defaults(func=run_scenes)
 
     sp = subparsers.add_parser(
@@ -246,4 +369,8 @@ def add_commands(subparsers) -> None:
     sp.add_argument("--csv", metavar="FILE", help="a profile curve to compare instead of a model")
     sp.add_argument("--scene", metavar="NAME", help="a catalogue scene (see 'bssrdf-ref scenes')")
     sp.add_argument("--run", metavar="RUN.npz", help="a run of your own medium, stored by 'bssrdf-ref trace'")
+    add_geometry_arguments(sp, side_help="the face compared: reflect (the top face, Rd) or transmit (a slab's bottom "
+                                         "face, Tt; a model needs a transmittance) (default reflect)",
+                           thickness_help="the slab's thickness T as a check: the scene or run says its geometry, and "
+                                          "a T (or --eta-below) that contradicts it is refused")
     sp.set_defaults(func=run_compare)

@@ -12,11 +12,15 @@ reference's strip, |y| from 0 to at least half the strip width (``bssrdf-ref pro
 0:0.25:9``; Rd is symmetric in y, so the sign of y does not matter).
 
 What the numbers are comes from the file's sidecar ``FILE.json`` (:mod:`bssrdf_ref.sidecar`,
-written with ``--output FILE``): the medium and angle, which must match the scene's, and for a
-``profile mc`` dump that its values are bin averages and over which bins. Lines starting with
+written with ``--output FILE``): the medium and angle, which must match the scene's, for a
+``profile mc`` dump that its values are bin averages and over which bins, and for a slab's curve
+the slab (``geometry``: its thickness, and ``eta_below`` where given) and the face (``side``,
+``reflect`` or ``transmit``), which must match the reference's slab and the side compared; a
+file that states no geometry is compared on the side asked. Lines starting with
 ``#`` are comments and may say the same as ``key=value`` words (``# sigma_s=1 sigma_a=0.01 g=0
 eta=1 theta_i=45``; ``--comments`` writes them, and files written before the sidecar have them);
-where the sidecar and a comment both state a key, they must agree.
+a slab's comment adds ``side=transmit thickness=2.0`` (and ``eta_below=``); where the sidecar
+and a comment both state a key, they must agree.
 
 Bin averages, as for the built-in models
 ----------------------------------------
@@ -50,10 +54,12 @@ from .compare import Comparison, compare, model_curve
 from .store import Reference
 
 __all__ = ["Curve", "read_curve_csv", "TabulatedCurve", "curve_bin_averages", "bin_values", "compare_curve",
-           "required_range", "covered_bins", "COMMENT_KEYS", "BIN_KEYS", "HEADERS"]
+           "required_range", "covered_bins", "COMMENT_KEYS", "BIN_KEYS", "GEOMETRY_KEYS", "HEADERS"]
 
 HEADERS = (("x", "y", "rd"), ("x", "y", "rd", "rd_stderr"))
 COMMENT_KEYS = ("sigma_s", "sigma_a", "g", "eta", "theta_i")
+#: what a slab's sidecar or comment states besides: the face, and the slab (its ``thickness`` and ``eta_below``)
+GEOMETRY_KEYS = ("side", "thickness", "eta_below")
 #: what a binned dump's sidecar or comment states (``bssrdf-ref profile mc`` writes them): the tally, its bins
 #: (``grid=START:STOP:N``, N bins, as ``trace --grid`` takes them),
 #: the bins' extent across the plane, and whether the points are the bin centres
@@ -75,6 +81,8 @@ class Curve:
     source: str
     bins: dict = None  # the binning the sidecar or a comment states (BIN_KEYS), or None: point values
     stated_in: str = ""  # where the medium, angle and binning were read: the sidecar's name, "a comment", both
+    #: the side and slab the sidecar or a comment states (GEOMETRY_KEYS: side, thickness, eta_below); empty: none
+    geometry: dict = None
 
     @property
     def binned(self) -> bool:
@@ -96,9 +104,23 @@ def _float(text: str, where: str, column: str) -> float:
     return v
 
 
-def _comment_pairs(line: str, where: str) -> tuple[dict, dict]:
-    """(medium and angle stated, binning stated) of a comment line's ``key=value`` words."""
-    out, bins = {}, {}
+def _geometry_value(key: str, value, where: str):
+    """A stated side (``reflect`` or ``transmit``) or slab length or index (a finite number > 0)."""
+    if key == "side":
+        v = str(value).strip()
+        if v not in ("reflect", "transmit"):
+            raise ValueError(f"{where}: side must be reflect or transmit; got {v!r}")
+        return v
+    v = _float(str(value), where, key)
+    if not v > 0:
+        raise ValueError(f"{where}: {key} must be > 0; got {v:g}")
+    return v
+
+
+def _comment_pairs(line: str, where: str) -> tuple[dict, dict, dict]:
+    """(medium and angle stated, binning stated, side and slab stated) of a comment line's
+    ``key=value`` words."""
+    out, bins, geometry = {}, {}, {}
     for word in line.lstrip("#").replace(",", " ").replace(";", " ").split():
         key, sep, value = word.partition("=")
         key = key.strip().lower()
@@ -106,16 +128,38 @@ def _comment_pairs(line: str, where: str) -> tuple[dict, dict]:
             out[key] = _float(value, where, key)
         elif sep and key in BIN_KEYS:
             bins[key] = value.strip()
-    return out, bins
+        elif sep and key in GEOMETRY_KEYS:
+            geometry[key] = _geometry_value(key, value, where)
+    return out, bins, geometry
 
 
-def _sidecar_pairs(path: Path) -> tuple[dict, dict, str]:
-    """(medium and angle stated, binning stated, the sidecar's name) of ``path``'s sidecar, in
-    the form of a comment's ``key=value`` words; empty when there is no sidecar. ``ValueError``
-    naming the sidecar and what it lacks."""
+def _sidecar_geometry(doc: dict, side: str) -> dict:
+    """The side and slab a sidecar states (:data:`GEOMETRY_KEYS`); ``{"side": "reflect"}`` alone
+    for a sidecar that states a half-space; empty when it states neither."""
+    out = {}
+    g = doc.get("geometry")
+    if g is not None:
+        if not isinstance(g, dict) or g.get("kind") not in ("halfspace", "slab"):
+            raise ValueError(f"{side}: 'geometry' must be {{'kind': 'slab', 'thickness': T}} or "
+                             f"{{'kind': 'halfspace'}}; got {g!r}")
+        if g["kind"] == "slab":
+            if "thickness" not in g:
+                raise ValueError(f"{side}: says the curve is of a slab but not its 'thickness' (in 'geometry')")
+            out["thickness"] = _geometry_value("thickness", g["thickness"], side)
+            if g.get("eta_below") is not None:
+                out["eta_below"] = _geometry_value("eta_below", g["eta_below"], side)
+    if doc.get("side") is not None:
+        out["side"] = _geometry_value("side", doc["side"], side)
+    return out
+
+
+def _sidecar_pairs(path: Path) -> tuple[dict, dict, str, dict]:
+    """(medium and angle stated, binning stated, the sidecar's name, side and slab stated) of
+    ``path``'s sidecar, in the form of a comment's ``key=value`` words; empty when there is no
+    sidecar. ``ValueError`` naming the sidecar and what it lacks."""
     doc = read_sidecar(path)
     if doc is None:
-        return {}, {}, ""
+        return {}, {}, "", {}
     side = sidecar_path(path).name
     stated = {}
     medium = doc.get("medium") or {}
@@ -123,9 +167,10 @@ def _sidecar_pairs(path: Path) -> tuple[dict, dict, str]:
         v = doc.get(key) if key == "theta_i" else medium.get(key)
         if v is not None:
             stated[key] = _float(str(v), side, key)
+    geometry = _sidecar_geometry(doc, side)
     values = doc.get("values")
     if values == "point values":
-        return stated, {}, side
+        return stated, {}, side, geometry
     if values != "bin averages":
         raise ValueError(f"{side}: 'values' must be 'point values' or 'bin averages'; got {values!r}")
     b = doc.get("bins")
@@ -139,7 +184,7 @@ def _sidecar_pairs(path: Path) -> tuple[dict, dict, str]:
         raise ValueError(f"{side}: says the values are bin averages over the {b['tally']} tally but not its "
                          f"{', '.join(repr(k) for k in missing)} (in 'bins')")
     bins = {"bins": str(b["tally"]), **{k: str(b[k]) for k in BIN_KEYS if k != "bins" and k in b}}
-    return stated, bins, side
+    return stated, bins, side, geometry
 
 
 def _merge(side: dict, comment: dict, name: str, path: Path) -> dict:
@@ -147,27 +192,29 @@ def _merge(side: dict, comment: dict, name: str, path: Path) -> dict:
     state a key and differ."""
     for key in side.keys() & comment.keys():
         a, b = side[key], comment[key]
-        same = math.isclose(a, b, rel_tol=1e-9) if isinstance(a, float) else str(a) == str(b)
+        same = math.isclose(a, b, rel_tol=1e-9) if isinstance(a, float) and isinstance(b, float) else str(a) == str(b)
         if not same:
             raise ValueError(f"{path}: its sidecar {name} states {key}={a}, its comment {key}={b}")
     return {**comment, **side}
 
 
 def _read_rows(path: Path):
-    """(header, rows as [line number, values], stated, bins, where stated) of a profile CSV."""
+    """(header, rows as [line number, values], stated, bins, where stated, side and slab stated) of
+    a profile CSV."""
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"--csv {path}: cannot be read ({type(exc).__name__}: {exc})") from None
-    stated, bins, header, rows = {}, {}, None, []
+    stated, bins, geometry, header, rows = {}, {}, {}, None, []
     for lineno, row in enumerate(csv.reader(text.splitlines()), 1):
         where = f"{path}, line {lineno}"
         if not row or not "".join(row).strip():
             continue
         if row[0].lstrip().startswith("#"):
-            pairs, b = _comment_pairs(",".join(row), where)
+            pairs, b, g = _comment_pairs(",".join(row), where)
             stated.update(pairs)
             bins.update(b)
+            geometry.update(g)
             continue
         cells = [c.strip() for c in row]
         if header is None:
@@ -180,16 +227,17 @@ def _read_rows(path: Path):
         rows.append((lineno, [_float(c, where, col) for c, col in zip(cells, header)]))
     if header is None:
         raise ValueError(f"{path}: no header line (x,y,rd or x,y,rd,rd_stderr)")
-    s_stated, s_bins, side = _sidecar_pairs(path)
-    where = " and ".join(w for w, have in ((side, side), ("a comment", stated or bins)) if have)
-    return header, rows, _merge(s_stated, stated, side, path), _merge(s_bins, bins, side, path), where
+    s_stated, s_bins, side, s_geometry = _sidecar_pairs(path)
+    where = " and ".join(w for w, have in ((side, side), ("a comment", stated or bins or geometry)) if have)
+    return (header, rows, _merge(s_stated, stated, side, path), _merge(s_bins, bins, side, path), where,
+            _merge(s_geometry, geometry, side, path))
 
 
 def read_curve_csv(path) -> Curve:
     """Read a profile CSV (see the module docstring); ``ValueError`` naming the file, the line
     and what is wrong for a bad one."""
     path = Path(path)
-    header, rows, stated, bins, where = _read_rows(path)
+    header, rows, stated, bins, where, geometry = _read_rows(path)
     lines: dict[float, list] = {}
     for lineno, v in rows:
         lines.setdefault(abs(v[1]), []).append((lineno, v))
@@ -223,7 +271,7 @@ def read_curve_csv(path) -> Curve:
         ses.append(a[:, 3] if header[-1] == "rd_stderr" else None)
     return Curve(ys=np.array(sorted(lines)), x=tuple(xs), rd=tuple(rds),
                  rd_stderr=tuple(ses) if header[-1] == "rd_stderr" else None, stated=stated, source=str(path),
-                 bins=bins or None, stated_in=where)
+                 bins=bins or None, stated_in=where, geometry=geometry or None)
 
 
 def _line(x: np.ndarray, v: np.ndarray):
@@ -254,6 +302,10 @@ class TabulatedCurve:
         self.ys = np.asarray(ys, dtype=float)
         self.lines = [_line(np.asarray(x, float), np.asarray(v, float)) for x, v in zip(xs, values)]
 
+    def exitance(self, medium, x, y=0.0, theta_i=0.0, geometry=None, side="reflect"):
+        """The curve on any side: its lines are of the face they were measured or evaluated on."""
+        return self.rd(medium, x, y, theta_i)
+
     def rd(self, medium, x, y=0.0, theta_i=0.0):
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         ay, sign = np.abs(y), np.where(x < 0, -1.0, 1.0)
@@ -269,15 +321,16 @@ class TabulatedCurve:
         return np.where(ok, radial * np.exp(log_ratio), _lerp_y2(self.ys, on_line, ay))
 
 
-def _compared_bins(reference: Reference, x_range, max_rel_stderr: float) -> np.ndarray:
-    """The bins :func:`profiles.compare` uses on this reference (the reference against itself)."""
-    return np.isfinite(compare(reference.rd, reference, x_range=x_range, max_rel_stderr=max_rel_stderr).rel_error)
+def _compared_bins(reference: Reference, x_range, max_rel_stderr: float, side: str = "reflect") -> np.ndarray:
+    """The bins :func:`profiles.compare` uses on this reference's ``side`` (the reference against itself)."""
+    own = reference.profile("all", side)[1]
+    return np.isfinite(compare(own, reference, x_range=x_range, max_rel_stderr=max_rel_stderr, side=side).rel_error)
 
 
-def required_range(reference: Reference, x_range=(0.5, 16.0), max_rel_stderr: float = 0.05):
-    """(lo, hi): the x edges of the compared bins, which a curve covers to be compared on all of
-    them; None if no bin is compared."""
-    idx = np.nonzero(_compared_bins(reference, x_range, max_rel_stderr))[0]
+def required_range(reference: Reference, x_range=(0.5, 16.0), max_rel_stderr: float = 0.05, side: str = "reflect"):
+    """(lo, hi): the x edges of the compared bins (on ``side``), which a curve covers to be
+    compared on all of them; None if no bin is compared."""
+    idx = np.nonzero(_compared_bins(reference, x_range, max_rel_stderr, side))[0]
     if not idx.size:
         return None
     e = reference.x_edges
@@ -325,13 +378,34 @@ def _check_sampling(curve: Curve, reference: Reference, used: np.ndarray) -> Non
                              f"{width:g}; give at least one point per bin")
 
 
-def _check_stated(curve: Curve, reference: Reference) -> None:
+def _check_stated(curve: Curve, reference: Reference, side: str = "reflect") -> None:
     sc = reference.scene
     want = {**sc.medium.as_dict(), "theta_i": sc.theta_i}
     for key, v in curve.stated.items():
         if not math.isclose(v, want[key], rel_tol=1e-6, abs_tol=1e-12):
             raise ValueError(f"{curve.source}: {curve.stated_in or 'the file'} states {key}={v:g}, scene {sc.name} "
                              f"has {key}={want[key]:g}")
+    _check_stated_geometry(curve, reference, side)
+
+
+def _check_stated_geometry(curve: Curve, reference: Reference, side: str) -> None:
+    """The side and slab the file states (where it states them) are the side compared and the
+    reference's geometry."""
+    g, sc = curve.geometry or {}, reference.scene
+    where = f"{curve.source}: {curve.stated_in or 'the file'}"
+    if "side" in g and g["side"] != side:
+        raise ValueError(f"{where} states side={g['side']}, compared on the {side} side (give --side {g['side']})")
+    if "thickness" not in g:
+        return
+    if sc.geometry.kind != "slab":
+        raise ValueError(f"{where} states a slab thickness={g['thickness']:g}; scene {sc.name} is a "
+                         f"{sc.geometry.describe()}")
+    if not math.isclose(g["thickness"], sc.geometry.thickness, rel_tol=1e-6):
+        raise ValueError(f"{where} states thickness={g['thickness']:g}, scene {sc.name} is a {sc.geometry.describe()}")
+    have = sc.medium.eta if sc.geometry.eta_below is None else sc.geometry.eta_below
+    stated = g.get("eta_below", sc.medium.eta if "eta" not in curve.stated else curve.stated["eta"])
+    if not math.isclose(stated, have, rel_tol=1e-6):
+        raise ValueError(f"{where} states eta_below={stated:g} below the slab, scene {sc.name} has {have:g}")
 
 
 def _grid_text(edges) -> str:
@@ -394,54 +468,62 @@ def bin_values(curve: Curve, reference: Reference) -> tuple[np.ndarray, np.ndarr
     return curve.rd[0], None if curve.rd_stderr is None else curve.rd_stderr[0]
 
 
-def curve_bin_averages(curve: Curve, reference: Reference) -> tuple[np.ndarray, np.ndarray | None]:
-    """Bin averages of the curve (and of its standard errors, where given) on the reference's bins,
-    by :func:`profiles.model_curve`'s quadrature of the interpolated curve."""
-    avg = model_curve(TabulatedCurve(curve.ys, curve.x, curve.rd), reference)
+def curve_bin_averages(curve: Curve, reference: Reference,
+                       side: str = "reflect") -> tuple[np.ndarray, np.ndarray | None]:
+    """Bin averages of the curve (and of its standard errors, where given) on the reference's bins
+    (their tolerance from the reference's ``side``), by :func:`profiles.model_curve`'s quadrature
+    of the interpolated curve."""
+    avg = model_curve(TabulatedCurve(curve.ys, curve.x, curve.rd), reference, side=side)
     if curve.rd_stderr is None:
         return avg, None
-    return avg, model_curve(TabulatedCurve(curve.ys, curve.x, curve.rd_stderr), reference)
+    return avg, model_curve(TabulatedCurve(curve.ys, curve.x, curve.rd_stderr), reference, side=side)
 
 
 def compare_curve(curve: Curve, reference: Reference, x_range=(0.5, 16.0),
-                  max_rel_stderr: float = 0.05) -> tuple[Comparison, np.ndarray | None]:
+                  max_rel_stderr: float = 0.05, side: str = "reflect") -> tuple[Comparison, np.ndarray | None]:
     """:func:`profiles.compare` of the curve's bin averages against the reference's all-orders
-    profile, on the compared bins the curve reaches across whole (the others are listed in
-    :attr:`Comparison.left_out`), and the per-bin z-scores (curve - reference) / combined
-    standard error where the curve has standard errors (NaN on the bins not compared).
-    ``ValueError`` when the curve reaches no compared bin whole, is too sparse there, or states
-    another medium or angle.
+    profile on ``side`` (``"transmit"``: a slab's bottom face), on the compared bins the curve
+    reaches across whole (the others are listed in :attr:`Comparison.left_out`), and the per-bin
+    z-scores (curve - reference) / combined standard error where the curve has standard errors
+    (NaN on the bins not compared). ``ValueError`` when the curve reaches no compared bin whole,
+    is too sparse there, or states another medium, angle, slab or side.
 
     With standard errors the curve's bins follow the reference's rule too: a bin whose curve
     average has a relative standard error of ``max_rel_stderr`` or more is not compared.
     """
-    _check_stated(curve, reference)
-    need = required_range(reference, x_range, max_rel_stderr)
+    if side not in reference.sides:
+        raise ValueError(f"side must be one of {', '.join(reference.sides)} for scene {reference.scene.name}; "
+                         f"got {side!r}")
+    _check_stated(curve, reference, side)
+    need = required_range(reference, x_range, max_rel_stderr, side)
     if need is None:
-        raise ValueError(f"scene {reference.scene.name}: no reference bin is precise enough to compare "
-                         f"(relative standard error < {max_rel_stderr:g} within the compared range)")
+        face = "" if side == "reflect" else f" of the {side} side"
+        raise ValueError(f"scene {reference.scene.name}: no reference bin{face} "
+                         f"is precise enough to compare (relative standard error < {max_rel_stderr:g} within the "
+                         "compared range)")
     own = bin_values(curve, reference)
     covered = None
     if own is None:
         _check_lines(curve, reference)
         covered = covered_bins(curve, reference)
-        wanted = _compared_bins(reference, x_range, max_rel_stderr)
+        wanted = _compared_bins(reference, x_range, max_rel_stderr, side)
         if not np.any(covered & wanted):
             width = float(np.max(np.diff(reference.x_edges)))
             raise ValueError(f"{curve.source}: {_reach(curve)}, across no whole compared bin of scene "
                              f"{reference.scene.name} (they lie in [{need[0]:g}, {need[1]:g}], {width:g} wide)")
         _check_sampling(curve, reference, covered & wanted)
-        avg, se = curve_bin_averages(curve, reference)
+        avg, se = curve_bin_averages(curve, reference, side)
     else:
         avg, se = own
     keep = None
     if se is not None:
         with np.errstate(divide="ignore", invalid="ignore"):
             keep = np.abs(se) < max_rel_stderr * np.abs(avg)
-    c = compare(avg, reference, x_range=x_range, max_rel_stderr=max_rel_stderr, curve_bins=keep, covered=covered)
+    c = compare(avg, reference, x_range=x_range, max_rel_stderr=max_rel_stderr, curve_bins=keep, covered=covered,
+                side=side)
     if se is None:
         return c, None
-    _, rd, err = reference.profile()
+    _, rd, err = reference.profile("all", side)
     used = np.isfinite(c.rel_error)
     z = np.full(avg.shape, np.nan)
     z[used] = (avg[used] - rd[used]) / np.sqrt(se[used] ** 2 + err[used] ** 2)

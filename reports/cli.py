@@ -12,12 +12,12 @@ import math
 import sys
 
 import profiles
-from bssrdf_ref.cli import add_medium_arguments, medium_from_args, parse_count, parse_names
+from bssrdf_ref.cli import add_geometry_arguments, add_medium_arguments, medium_from_args, parse_count, parse_names
 from bssrdf_ref.validation import check_theta_i
 
 from . import OUT_DIR, build_reports, family_of
 from .common import PAPER_MODELS, Evaluator, ReferenceSet, check_models
-from .summary import advise, advise_medium
+from .summary import SLAB_MODELS, advise, advise_medium, advise_slab, advise_slab_medium, slab_sides
 
 __all__ = ["add_commands", "run_report", "run_advise"]
 
@@ -29,7 +29,9 @@ _EXAMPLES = {
               "  bssrdf-ref report --fresh --photons 20000 --out /tmp/quick",
     "advise": "examples:\n  bssrdf-ref advise --scene jensen-marble-r-t0\n"
               "  bssrdf-ref advise --sigma-s 1 --sigma-a 0.02 --theta-i 40 --tolerance 0.1\n"
-              "  bssrdf-ref advise --material skin1 --channel g --models burley,standard-dipole",
+              "  bssrdf-ref advise --material skin1 --channel g --models burley,standard-dipole\n"
+              "  bssrdf-ref advise --scene slab-ap0p9-tau2-t0-eta1p3 --side reflect\n"
+              "  bssrdf-ref advise --sigma-s 0.9 --sigma-a 0.1 --eta 1.3 --thickness 2   # both sides of a slab",
 }
 
 
@@ -70,6 +72,9 @@ def run_advise(args) -> int:
         raise ValueError(f"--seed must be an integer >= 0; got {args.seed}")
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         raise ValueError(f"--time-limit must be a finite number of seconds > 0; got {args.time_limit:g}")
+    geometry = _advise_geometry(args)
+    if geometry is not None:
+        return _run_advise_slab(args, geometry)
     models = _models(args)
     refs = ReferenceSet(profiles.DATA_DIR if args.data is None else args.data, progress=False)
     # reads the report's cached model totals, never writes them
@@ -87,6 +92,68 @@ def run_advise(args) -> int:
         theta = check_theta_i(0.0 if args.theta_i is None else args.theta_i)
         a = advise_medium(ev, medium, theta, args.tolerance, trace=not args.no_trace, time_limit=args.time_limit,
                           seed=args.seed, progress=True, log=lambda m: print(m, file=sys.stderr))
+    sys.stdout.write(a.text())
+    return 0
+
+
+def _advise_geometry(args):
+    """The slab ``advise`` answers for (the scene's, or that of ``--thickness``), or None for the
+    half-space; ``ValueError`` for geometry options that contradict a scene or need a slab."""
+    from bssrdf_ref.cli import geometry_from_args
+
+    side = getattr(args, "side", None)
+    if args.scene is not None:
+        sc = profiles.scene(args.scene)
+        from profiles.cli import check_geometry_options
+
+        if side == "both" and sc.geometry.kind != "slab":
+            raise ValueError(f"--side both: scene {sc.name} is a {sc.geometry.describe()}, whose one face is reflect")
+        check_geometry_options(args, sc.geometry, f"scene {sc.name}", "--scene",
+                               side="reflect" if side == "both" else side)
+        return sc.geometry if sc.geometry.kind == "slab" else None
+    g = geometry_from_args(args)
+    if g.kind == "halfspace":
+        if side not in (None, "reflect"):
+            raise ValueError(f"--side {side} needs a slab (--thickness T): the half-space has one face, reflect")
+        return None
+    return g
+
+
+def _slab_models(args, geometry, sides) -> tuple[str, ...]:
+    """The models of ``--models`` (default :data:`reports.summary.SLAB_MODELS`); ``ValueError``
+    when none of them has a side asked."""
+    from bssrdf_ref.cli import models_with_side
+    from bssrdf_ref.models import get_model
+
+    names = parse_names(args.models, "--models")
+    models = SLAB_MODELS if names is None else check_models(names)
+    for sd in sides:
+        if not any(get_model(m).supports(geometry, sd) for m in models):
+            raise ValueError(f"--side {'both' if len(sides) > 1 else sd}: none of the models {', '.join(models)} has "
+                             f"a transmittance; the models with one: {', '.join(models_with_side(geometry, sd))}")
+    return models
+
+
+def _run_advise_slab(args, geometry) -> int:
+    """``bssrdf-ref advise`` on a slab: :func:`reports.summary.advise_slab` for a slab scene,
+    :func:`reports.summary.advise_slab_medium` for a medium and ``--thickness``."""
+    sides = slab_sides(args.side)
+    models = _slab_models(args, geometry, sides)
+    refs = ReferenceSet(profiles.DATA_DIR if args.data is None else args.data, progress=False)
+    if args.scene is not None:
+        if any(v is not None for v in (args.sigma_s, args.sigma_a, args.g, args.eta, args.material, args.channel)):
+            raise ValueError("--scene cannot be combined with medium options (the scene defines its medium)")
+        sc = profiles.scene(args.scene)
+        if args.theta_i is not None and float(args.theta_i) != sc.theta_i:
+            raise ValueError(f"--theta-i {args.theta_i:g} differs from scene {args.scene}'s θi = {sc.theta_i:g}; "
+                             "leave it out with --scene")
+        a = advise_slab(refs, args.scene, args.tolerance, sides, models)
+    else:
+        medium = medium_from_args(args)
+        theta = check_theta_i(0.0 if args.theta_i is None else args.theta_i)
+        a = advise_slab_medium(refs, medium, theta, geometry, args.tolerance, sides, models, trace=not args.no_trace,
+                               time_limit=args.time_limit, seed=args.seed, progress=True,
+                               log=lambda m: print(m, file=sys.stderr))
     sys.stdout.write(a.text())
     return 0
 
@@ -146,9 +213,18 @@ def add_commands(subparsers) -> None:
     add_medium_arguments(sp)
     sp.add_argument("--theta-i", type=float, default=None, metavar="DEG",
                     help="incidence angle in [0, 90) degrees for a medium (default 0)")
+    add_geometry_arguments(sp, sides=("reflect", "transmit", "both"),
+                           side_help="on a slab, the side(s) the model must hold on: reflect (Rd), transmit (Tt) or "
+                                     "both (default; a model without a transmittance cannot answer both); the "
+                                     "half-space has reflect only",
+                           thickness_help="advise for a slab of thickness T > 0 in the medium's length unit "
+                                          "(τ = T σt'), from the nearest slab scene in (α', θi, η, g, τ) or a run "
+                                          "traced for it; with --scene a check (the scene says its geometry)")
     sp.add_argument("--tolerance", type=float, default=0.05, metavar="T",
                     help="RMS relative error allowed, a fraction (default 0.05 = 5%%)")
-    _add_models_option(sp)
+    sp.add_argument("--models", action="append", metavar="A,B,...",
+                    help="the models to compare: registered names, plug-ins included, comma-separated or repeated "
+                         f"(default the paper's six: {','.join(PAPER_MODELS)}; on a slab also multipole)")
     sp.add_argument("--data", metavar="DIR", help="directory of the stored references (default profiles/data)")
     sp.add_argument("--time-limit", type=float, default=60.0, metavar="S",
                     help="when no catalogue scene is near the medium, it is traced to 3%% in 95%% of the bins out "

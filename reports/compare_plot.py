@@ -1,7 +1,8 @@
 """``bssrdf-ref compare ... --plot FILE.png``: one comparison drawn as a panel of the paper's
 figure (:func:`reports.paper_profiles.draw_panel`): the reference's bin averages with their ±2σ
 band, heavy-tailed bins hollow, the curve on a log axis, and its per-bin relative error below,
-on the bins that the metrics use. For a catalogue scene or for a run the user traced.
+on the bins that the metrics use. For a catalogue scene or for a run the user traced; on a slab
+for the side compared (``compare --side``: the reference's Rd or Tt).
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ def panel_of(outcome) -> dict:
     from .paper_profiles import panel_floor
 
     ref = outcome.reference
-    x, rd, err = ref.profile()
+    side = getattr(outcome, "side", "reflect")
+    x, rd, err = ref.profile("all", side)
     c = outcome.comparison
     sc = ref.scene
     m = sc.medium
@@ -35,13 +37,14 @@ def panel_of(outcome) -> dict:
             "rd_model": {name: rd_line}, "status": {name: "ok"}, "rel_error": {name: c.rel_error},
             "rms": {name: c.rms_rel_error}, "max": {name: c.max_rel_error}, "total": {name: c.total_rel_error},
             "floor": panel_floor(rd, err), "models": (name,), "labels": {name: outcome.label},
-            "used": np.where(np.isfinite(c.rel_error), 1.0, np.nan), "heavy_tail": ref.heavy_tail(),
+            "used": np.where(np.isfinite(c.rel_error), 1.0, np.nan), "heavy_tail": ref.heavy_tail("all", side),
             "albedo_reduced": m.albedo_reduced, "theta_i": sc.theta_i, "eta": m.eta, "sigma_a": m.sigma_a,
             "mfp": m.mean_free_path, "x_lim": (float(e[0]), float(e[-1])),
             "y_max": 10.0 ** np.ceil(np.log10(top)) if top > 0 else 10.0,
             "x_label": "x (length unit of σ; x > 0 is the forward side)",
             "title": (f"{outcome.label}\nagainst {sc.name}: σs = {m.sigma_s:g}, σa = {m.sigma_a:g}, g = {m.g:g}, "
-                      f"η = {m.eta:g}, θi = {sc.theta_i:g}° (α' = {m.albedo_reduced:.3f})")}
+                      f"η = {m.eta:g}, θi = {sc.theta_i:g}° (α' = {m.albedo_reduced:.3f})"
+                      + ("" if sc.geometry.kind == "halfspace" else f"; {sc.geometry.describe()}, {side} side"))}
 
 
 def plot_comparison(outcome, path) -> Path:
@@ -57,7 +60,8 @@ def plot_comparison(outcome, path) -> Path:
     fig, (ax, axe) = plt.subplots(2, 1, figsize=(7.5, 6.8), gridspec_kw={"height_ratios": [3, 1.6]}, sharex="col",
                                   layout="constrained")
     draw_panel(ax, axe, d)
-    ax.set_ylabel("Rd(x, 0)  (per unit area per unit incident power)")
+    what = "Tt(x, 0)" if getattr(outcome, "side", "reflect") == "transmit" else "Rd(x, 0)"
+    ax.set_ylabel(f"{what}  (per unit area per unit incident power)")
     axe.set_ylabel("(curve − ref) / ref\nclipped to [−100%, 150%]")
     ax.legend(fontsize=8, loc="lower center", frameon=False)
     path = Path(path)

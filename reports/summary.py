@@ -13,6 +13,14 @@ outside the ranking (plug-ins) come after it, in the order the report lists them
 :func:`advise` answers for one catalogue scene, :func:`advise_medium` for any medium through
 the nearest catalogue scene in (α', θi, η) that has a reference, or, when none is near, through a
 run traced for the medium there and then.
+
+On a slab (:mod:`bssrdf_ref.geometry`) the same question is asked of the sides of the slab:
+:func:`advise_slab` gives the cheapest model (in :data:`SLAB_COST_ORDER`) whose RMS relative error
+is within the tolerance on every side asked (``reflect``, ``transmit`` or both), for a slab scene
+of the catalogue, and :func:`advise_slab_medium` for any medium and thickness through the nearest
+slab scene in (α', θi, η, g, τ = T σt', η below) by :data:`NEAR_SLAB`, or a run traced for it.
+A half-space model on a slab gives its half-space reflectance, which ignores the thickness, and
+has no transmittance: it can answer the reflecting side only.
 """
 
 from __future__ import annotations
@@ -31,7 +39,9 @@ from bssrdf_ref.numtext import signed as signed_text
 from .common import PAPER_MODELS, fmt_pct, short_label
 
 __all__ = ["COST_ORDER", "cost_order", "TOLERANCES", "Advice", "advise", "advise_medium", "nearest_scene",
-           "summary_rows", "write_tables", "NEAR", "terms_text"]
+           "summary_rows", "write_tables", "NEAR", "terms_text", "SLAB_MODELS", "SLAB_COST_ORDER", "NEAR_SLAB",
+           "SlabAdvice", "advise_slab", "advise_slab_medium", "nearest_slab_scene", "slab_comparisons",
+           "slab_sides"]
 
 #: cheapest first: median time of a 1001-point profile on this 2-core machine (one thread) over the
 #: catalogue: Burley ~0.04 ms, standard dipole ~0.06 ms, better dipole ~0.08 ms, directional dipole
@@ -44,14 +54,16 @@ TOLERANCES = (0.05, 0.10)
 #: field and single scattering (and the models' errors there) even at the same α'
 NEAR = {"albedo_reduced": 0.05, "log_absorption": 0.3, "theta_i": 10.0, "eta": 0.1, "g": 0.1}
 #: how each term is printed
-_TERM_LABEL = {"albedo_reduced": "α'", "log_absorption": "log10(1-α'+0.01)", "theta_i": "θi", "eta": "η", "g": "g"}
+_TERM_LABEL = {"albedo_reduced": "α'", "log_absorption": "log10(1-α'+0.01)", "theta_i": "θi", "eta": "η", "g": "g",
+               "log_tau": "log2 τ", "eta_below": "η below"}
 
 assert sorted(COST_ORDER) == sorted(PAPER_MODELS)
 
 
-def cost_order(models) -> list[str]:
-    """``models`` cheapest first: those of :data:`COST_ORDER` in its order, then the others as given."""
-    return [m for m in COST_ORDER if m in models] + [m for m in models if m not in COST_ORDER]
+def cost_order(models, ranking=COST_ORDER) -> list[str]:
+    """``models`` cheapest first: those of ``ranking`` (:data:`COST_ORDER`) in its order, then the
+    others as given."""
+    return [m for m in ranking if m in models] + [m for m in models if m not in ranking]
 
 
 @dataclass
@@ -123,14 +135,15 @@ def _params(medium, theta_i) -> dict:
     return {"albedo_reduced": medium.albedo_reduced, "theta_i": float(theta_i), "eta": medium.eta, "g": medium.g}
 
 
-def terms_text(t: dict) -> str:
-    """Each term's distance against its limit, ``|Δg| = 0.8 > 0.1``, in :data:`NEAR`'s order."""
+def terms_text(t: dict, near: dict = NEAR) -> str:
+    """Each term's distance against its limit, ``|Δg| = 0.8 > 0.1``, in the order of ``near``
+    (:data:`NEAR`, or :data:`NEAR_SLAB` on a slab)."""
     def one(k):
         unit = "°" if k == "theta_i" else ""
-        rel = "<=" if t[k] <= NEAR[k] + 1e-12 else ">"
-        return f"|Δ{_TERM_LABEL[k]}| = {t[k]:.3g}{unit} {rel} {NEAR[k]:g}{unit}"
+        rel = "<=" if t[k] <= near[k] + 1e-12 else ">"
+        return f"|Δ{_TERM_LABEL[k]}| = {t[k]:.3g}{unit} {rel} {near[k]:g}{unit}"
 
-    return ", ".join(one(k) for k in NEAR)
+    return ", ".join(one(k) for k in near)
 
 
 def _medium_text(p: dict) -> str:
@@ -397,3 +410,235 @@ def write_tables(ev, scene_names, out_dir) -> dict:
         w.writerows(model_rows)
     return {"scene_rows": scene_rows, "model_rows": model_rows, "costs": costs, "notes": notes,
             "html": frag, "files": [out_dir / "summary.md", out_dir / "summary.html", out_dir / "summary.csv"]}
+
+
+# ---- advice on a slab ------------------------------------------------------------------------------
+#: the models ``advise`` holds against a slab by default: the paper's six (each gives its half-space
+#: reflectance, which ignores the thickness, and no transmittance) and the multipole (Donner & Jensen
+#: 2005), derived for the slab on both faces
+SLAB_MODELS = PAPER_MODELS + ("multipole",)
+#: cheapest first on a slab: :data:`COST_ORDER` with the multipole before photon beam diffusion and
+#: single scattering last; best of 5 of a 1001-point profile on a slab, one thread, this 2-core machine,
+#: τ 0.25, 2, 16 at α' 0.5 and 0.99: the five diffusion and empirical models 0.1-0.5 ms, the multipole
+#: 1.0-3.1 ms (its image pairs), photon beam diffusion 2.9-6.5 ms, single scattering in a slab 11-1700 ms
+SLAB_COST_ORDER = COST_ORDER[:5] + ("multipole", "photon-beam-diffusion", "single-scattering")
+#: a medium and thickness are "near" a slab scene when every term of :data:`NEAR` is, and its optical
+#: thickness τ = T σt' is within a factor 2^(1/4) of the scene's (the catalogue's τ are a factor 2
+#: apart, so a τ halfway between two of them in log is traced rather than answered from either), and
+#: the index below the slab within 0.1
+NEAR_SLAB = {**NEAR, "log_tau": 0.25, "eta_below": 0.1}
+
+assert set(SLAB_COST_ORDER) >= set(SLAB_MODELS)
+
+
+def slab_sides(side: str | None) -> tuple[str, ...]:
+    """The sides of ``--side`` on a slab: ``reflect``, ``transmit`` or ``both`` (None: both)."""
+    if side in (None, "both"):
+        return ("reflect", "transmit")
+    if side not in ("reflect", "transmit"):
+        raise ValueError(f"side must be reflect, transmit or both; got {side!r}")
+    return (side,)
+
+
+def _slab_job(model_name: str, ref, sides):
+    """A job: {side: ("ok", Comparison) or ("no transmittance", None)} of one model on one slab reference."""
+    from bssrdf_ref.models import get_model
+
+    def job():
+        m, out = get_model(model_name), {}
+        for side in sides:
+            if not m.supports(ref.scene.geometry, side):
+                out[side] = ("no transmittance", None)
+                continue
+            curve = profiles.model_curve(m, ref, side=side)
+            out[side] = ("ok", profiles.compare(curve, ref, order=profiles.reference_order(m), side=side))
+        return out
+
+    return job
+
+
+def slab_comparisons(ref, models, sides, timeout: float = 30.0, workers: int | None = None) -> dict:
+    """{(model, side): (status, profiles.Comparison or None)} of each model on each side of the slab
+    reference ``ref``: the model's bin averages on the side's bins (``profiles.model_curve``)
+    against the reference view of ``profiles.reference_order``. Status ``ok``, ``no transmittance``
+    (a half-space model's bottom face), or ``timeout`` / ``error`` (each model in a forked worker of
+    its own, :func:`reports.isolated.run_isolated`, ``timeout`` seconds per side)."""
+    from .isolated import run_isolated
+
+    jobs = {m: _slab_job(m, ref, tuple(sides)) for m in models}
+    out = {}
+    for m, res in run_isolated(jobs, workers=workers, timeout=timeout * len(sides)).items():
+        for side in sides:
+            out[(m, side)] = res.value[side] if res.status == "ok" else (res.status, None)
+    return out
+
+
+@dataclass
+class SlabAdvice:
+    """The answer of :func:`advise_slab` for one slab scene: the cheapest model within the tolerance
+    on every side of ``sides``."""
+
+    scene: str
+    geometry: str  # the slab, described
+    tolerance: float
+    sides: tuple
+    model: str | None
+    rms: dict = field(default_factory=dict)  # side -> RMS of the model chosen
+    candidates: list = field(default_factory=list)  # (model, {side: RMS or NaN}, {side: status}) in cost order
+    best: str | None = None  # the lowest worst-side RMS of the models that answer every side
+    best_rms: float | None = None
+    via: str | None = None
+    bins: dict = field(default_factory=dict)  # side -> reference bins compared (0: too noisy there)
+
+    def _sides_text(self) -> str:
+        return "both sides" if len(self.sides) == 2 else f"the {self.sides[0]} side"
+
+    def text(self) -> str:
+        lines = [self.via] if self.via else []
+        noisy = [sd for sd in self.sides if self.bins.get(sd, 0) == 0]
+        where = f"scene {self.scene} ({self.geometry})"
+        if noisy:
+            lines.append(f"no bin of the {' and '.join(noisy)} side of {where}'s reference is precise enough to "
+                         "compare (relative standard error < 5% within the compared range): no advice on "
+                         + ("it" if len(noisy) == 1 else "them")
+                         + ("" if len(noisy) == len(self.sides) else
+                            f"; ask --side {next(sd for sd in self.sides if sd not in noisy)}"))
+        elif self.model is None:
+            lines.append(f"no model is within {fmt_pct(self.tolerance, 0)} RMS relative error on {self._sides_text()} "
+                         f"of {where}"
+                         + (f"; the closest is {self.best} ({fmt_pct(self.best_rms)})" if self.best else ""))
+        else:
+            got = ", ".join(f"{sd} {fmt_pct(self.rms[sd])}" for sd in self.sides)
+            lines.append(f"{self.model}: the cheapest model within {fmt_pct(self.tolerance, 0)} RMS relative error on "
+                         f"{self._sides_text()} of {where} ({got})")
+        lines.append(f"  models, cheapest first (RMS relative error against the reference: {', '.join(self.sides)}):")
+        for m, rms, status in self.candidates:
+            cells = [fmt_pct(rms[sd]) if status[sd] == "ok" else status[sd] for sd in self.sides]
+            mark = "  <-" if m == self.model else ""
+            lines.append(f"    {m:24s} " + " ".join(f"{c:>16s}" for c in cells) + mark)
+        return "\n".join(lines) + "\n"
+
+
+def _usable_sides(ref, sides) -> dict:
+    """{side: bins any comparison on that side uses} (the reference against itself)."""
+    out = {}
+    for sd in sides:
+        own = ref.profile("all", sd)[1]
+        out[sd] = profiles.compare(own, ref, side=sd).bins
+    return out
+
+
+def advise_slab(refs, scene_name: str, tolerance: float = 0.05, sides=("reflect", "transmit"),
+                models=SLAB_MODELS, timeout: float = 30.0) -> SlabAdvice:
+    """The cheapest of ``models`` (in :data:`SLAB_COST_ORDER`) whose RMS relative error over the
+    compared bins is within ``tolerance`` on every side of ``sides`` of the slab scene's reference
+    (from the :class:`reports.common.ReferenceSet` ``refs``). A model without a side asked
+    (a half-space model's transmittance) cannot be the answer. ``ValueError`` for a scene without
+    a reference, a scene that is not a slab, or a bad tolerance."""
+    if not (isinstance(tolerance, (int, float)) and 0 < tolerance and math.isfinite(tolerance)):
+        raise ValueError(f"tolerance must be a number > 0 (a fraction, 0.05 = 5%); got {tolerance!r}")
+    ref = refs.get(scene_name)
+    if ref is None:
+        profiles.scene(scene_name)  # ValueError for an unknown scene
+        raise ValueError(f"scene {scene_name!r} has no usable reference ({refs.missing.get(scene_name, '')})")
+    g = ref.scene.geometry
+    if g.kind != "slab":
+        raise ValueError(f"scene {scene_name} is a {g.describe()}, not a slab: advise it without --side/--thickness")
+    sides = tuple(sides)
+    order = cost_order(list(models), SLAB_COST_ORDER)
+    cmp = slab_comparisons(ref, order, sides, timeout=timeout)
+    cands, choice, rms_choice, ok = [], None, {}, []
+    bins = _usable_sides(ref, sides)
+    for m in order:
+        rms = {sd: (float("nan") if cmp[(m, sd)][1] is None else cmp[(m, sd)][1].rms_rel_error) for sd in sides}
+        status = {sd: cmp[(m, sd)][0] for sd in sides}
+        cands.append((m, rms, status))
+        answers = all(status[sd] == "ok" and np.isfinite(rms[sd]) for sd in sides)
+        if answers:
+            ok.append((max(rms.values()), m))
+            if choice is None and all(bins[sd] > 0 for sd in sides) and max(rms.values()) <= tolerance:
+                choice, rms_choice = m, rms
+    best_rms, best = min(ok) if ok else (None, None)
+    return SlabAdvice(scene_name, g.describe(), float(tolerance), sides, choice, rms_choice, cands, best, best_rms,
+                      bins=bins)
+
+
+def _slab_params(medium, theta_i, geometry) -> dict:
+    below = medium.eta if geometry.eta_below is None else geometry.eta_below
+    return {**_params(medium, theta_i), "tau": geometry.thickness / medium.mean_free_path, "eta_below": below}
+
+
+def _slab_terms(p: dict, q: dict) -> dict:
+    return {**_distance_terms(p, q), "log_tau": abs(math.log2(p["tau"] / q["tau"])),
+            "eta_below": abs(p["eta_below"] - q["eta_below"])}
+
+
+def _slab_text(p: dict) -> str:
+    below = "" if abs(p["eta_below"] - p["eta"]) < 1e-12 else f", η below = {p['eta_below']:g}"
+    return f"{_medium_text(p)}, τ = {p['tau']:.4g}{below}"
+
+
+def nearest_slab_scene(refs, medium, theta_i: float, geometry,
+                       sides=("reflect", "transmit")) -> tuple[str | None, dict | None, str | None]:
+    """The slab scene of the catalogue with a reference that compares on one of ``sides`` at least,
+    nearest to (α', θi, η, g, τ = T σt', η below) of ``medium`` in the slab ``geometry``, near in
+    every term of :data:`NEAR_SLAB`: (name, distance terms, None), or (None, terms of the nearest,
+    why) when none is near."""
+    want = _slab_params(medium, theta_i, geometry)
+    ranked = []
+    for name, sc in profiles.scenes(geometry="slab").items():
+        t = _slab_terms(want, _slab_params(sc.medium, sc.theta_i, sc.geometry))
+        ranked.append((math.sqrt(sum((t[k] / NEAR_SLAB[k]) ** 2 for k in NEAR_SLAB)), name, t))
+    ranked.sort()
+
+    def usable(name):
+        ref = refs.get(name)
+        return ref is not None and any(v > 0 for v in _usable_sides(ref, sides).values())
+
+    for _, name, t in ranked:
+        if not all(t[k] <= NEAR_SLAB[k] + 1e-12 for k in NEAR_SLAB):
+            break
+        if usable(name):
+            return name, t, None
+    for _, name, t in ranked:
+        if usable(name):
+            return None, t, (f"no slab scene with a reference is near {_slab_text(want)}; the nearest, {name}, is "
+                             f"near in some terms only: {terms_text(t, NEAR_SLAB)}")
+    return None, None, (f"no slab scene has a reference near {_slab_text(want)} (none is stored: run "
+                        "'make references')")
+
+
+def advise_slab_medium(refs, medium, theta_i: float, geometry, tolerance: float = 0.05,
+                       sides=("reflect", "transmit"), models=SLAB_MODELS, trace: bool = True,
+                       time_limit: float | None = 60.0, error: float = 0.03, seed: int = 0, progress: bool = True,
+                       log=print) -> SlabAdvice:
+    """:func:`advise_slab` on the slab scene nearest to (medium, θi, slab ``geometry``) by
+    :data:`NEAR_SLAB`; when none with a reference is near, the medium is traced in the slab itself
+    (``trace``; :func:`profiles.scene_for_medium` with the geometry: ``error`` in 95% of each
+    face's bins out to 8 mean free paths, within ``time_limit`` seconds) and the advice is given
+    on that run; ``ValueError`` (saying why) when tracing is off."""
+    name, t, why = nearest_slab_scene(refs, medium, theta_i, geometry, sides)
+    asked = _slab_text(_slab_params(medium, theta_i, geometry))
+    if name is None:
+        if not trace:
+            raise ValueError(why)
+        sc = profiles.scene_for_medium(medium, theta_i, error=error, time_limit=time_limit, seed=seed,
+                                       geometry=geometry)
+        limit = f" within {time_limit:g} s" if time_limit else ""
+        log(f"{why}: tracing the medium in the {geometry.describe()} itself to {error:.0%} in 95% of each face's bins "
+            f"out to 8 mean free paths{limit}")
+        res = profiles.trace_scene(sc, progress=progress)
+        if res.partial:
+            raise KeyboardInterrupt
+        refs.add(profiles.Reference(sc, res))
+        a = advise_slab(refs, sc.name, tolerance, sides, models)
+        a.via = (f"advice from a run traced for it now (no slab scene is near {asked}"
+                 f"{'' if t is None else ' in every term'}): {res.photons:,d} photons in "
+                 f"{res.stats['runtime_s']:.0f} s; {res.target_line().strip() or 'a fixed photon budget'}")
+        return a
+    sc = profiles.scene(name)
+    a = advise_slab(refs, name, tolerance, sides, models)
+    exact = all(v < 1e-9 for v in t.values())
+    a.via = (f"using catalogue scene {name} ({_slab_text(_slab_params(sc.medium, sc.theta_i, sc.geometry))}), "
+             + ("which matches" if exact else "the nearest to") + f" {asked}: {terms_text(t, NEAR_SLAB)}")
+    return a
