@@ -140,4 +140,7 @@ def test_scenes_lists_the_catalogue(capsys):
     code, out, _ = run(["scenes"], capsys)
     assert code == 0
     assert [line.split()[0] for line in out.splitlines()] == profiles.scene_names()
+    # every half-space reference is stored; the slabs' are traced apart (tests/test_cli_slab.py lists them)
+    code, out, _ = run(["scenes", "--geometry", "halfspace"], capsys)
+    assert code == 0 and [line.split()[0] for line in out.splitlines()] == profiles.scene_names(geometry="halfspace")
     assert all(line.endswith("stored") for line in out.splitlines())
