@@ -6,7 +6,9 @@
 :func:`add_profile_mc_options`, :func:`run_profile_mc`). The handlers take the parsed
 ``argparse.Namespace``, print to stdout (or write ``--output``) and return the exit code: 0, or
 130 for a ``trace`` that Ctrl-C stopped (the partial run is saved). Bad input raises
-``ValueError`` naming the parameter and its range.
+``ValueError`` naming the parameter and its range. ``trace --thickness T`` traces a slab (both
+faces tallied, :func:`check_serves` refusing a technique that cannot serve it), and ``profile mc
+--side transmit`` dumps a slab run's bottom face.
 """
 
 from __future__ import annotations
@@ -508,7 +510,8 @@ def run_profile_mc(args, out=None) -> int:
         if output is None and not comments and out is None:
             face = "" if not slab else f" on the {side} side of the {res.geometry.describe()}"
             print(f"bssrdf-ref: note: the values are bin averages ({_bins_text(bins)}){face}, not point values; "
-                  "the CSV does not say so: --output FILE says it in FILE.json, --comments on a '#' line", file=sys.stderr)
+                  "the CSV does not say so: --output FILE says it in FILE.json, --comments on a '#' line",
+                  file=sys.stderr)
         write_csv_output(buf.getvalue(), output, provenance,
                          bins_comment(res, tally, binned=x_range is None, side=side) if comments else None, out)
         return 0

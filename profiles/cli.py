@@ -1,6 +1,8 @@
 """The stored references' subcommands of ``bssrdf-ref`` (DESIGN §2: each package offers its own):
-``scenes`` (the catalogue) and ``compare`` (a model's or a CSV curve's errors against a scene's
-stored reference, or against a run the user traced, ``--run RUN.npz``).
+``scenes`` (the catalogue; ``--geometry slab`` its slabs) and ``compare`` (a model's or a CSV curve's
+errors against a scene's stored reference, or against a run the user traced, ``--run RUN.npz``; on
+a slab on the face of ``--side``, the slab itself said by the scene or run and checked against
+``--thickness`` and ``--eta-below``).
 
 :func:`add_commands` is this package's entry point in the group ``bssrdf_ref.commands``. A package
 above this one adds outputs to ``compare`` through :func:`add_compare_output` (``reports`` adds

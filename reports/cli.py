@@ -218,8 +218,8 @@ def add_commands(subparsers) -> None:
                                      "both (default; a model without a transmittance cannot answer both); the "
                                      "half-space has reflect only",
                            thickness_help="advise for a slab of thickness T > 0 in the medium's length unit "
-                                          "(τ = T σt'), from the nearest slab scene in (α', θi, η, g, τ) or a run "
-                                          "traced for it; with --scene a check (the scene says its geometry)")
+                                          "(τ = T σt'), from the nearest slab scene in (α', θi, η, g, τ) or a "
+                                          "run traced for it; with --scene a check (the scene says its geometry)")
     sp.add_argument("--tolerance", type=float, default=0.05, metavar="T",
                     help="RMS relative error allowed, a fraction (default 0.05 = 5%%)")
     sp.add_argument("--models", action="append", metavar="A,B,...",

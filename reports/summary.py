@@ -419,13 +419,16 @@ def write_tables(ev, scene_names, out_dir) -> dict:
 SLAB_MODELS = PAPER_MODELS + ("multipole",)
 #: cheapest first on a slab: :data:`COST_ORDER` with the multipole before photon beam diffusion and
 #: single scattering last; best of 5 of a 1001-point profile on a slab, one thread, this 2-core machine,
-#: τ 0.25, 2, 16 at α' 0.5 and 0.99: the five diffusion and empirical models 0.1-0.5 ms, the multipole
-#: 1.0-3.1 ms (its image pairs), photon beam diffusion 2.9-6.5 ms, single scattering in a slab 11-1700 ms
+#: τ 0.25, 2, 16 at α' 0.5 and 0.99 (benchmarks/bench_slab_advice.py --cost): the five diffusion and
+#: empirical models 0.1-0.6 ms, the multipole 1.0-3.6 ms (its image pairs), photon beam diffusion
+#: 2.9-8.3 ms, single scattering in a slab 12-1550 ms
 SLAB_COST_ORDER = COST_ORDER[:5] + ("multipole", "photon-beam-diffusion", "single-scattering")
-#: a medium and thickness are "near" a slab scene when every term of :data:`NEAR` is, and its optical
-#: thickness τ = T σt' is within a factor 2^(1/4) of the scene's (the catalogue's τ are a factor 2
-#: apart, so a τ halfway between two of them in log is traced rather than answered from either), and
-#: the index below the slab within 0.1
+#: a medium and thickness are "near" a slab scene when every term of :data:`NEAR` is, its optical
+#: thickness τ = T σt' is within a quarter octave of the scene's (|Δlog2 τ| <= 0.25; the catalogue's τ
+#: are an octave apart, so a τ halfway between two of them in log is traced rather than answered from
+#: either), and the index below the slab within 0.1 (as η's). Measured (benchmarks/bench_slab_advice.py,
+#: 90 traced slabs): a quarter octave in τ moves the models' RMS errors by a median 15% of themselves,
+#: half an octave by 30%
 NEAR_SLAB = {**NEAR, "log_tau": 0.25, "eta_below": 0.1}
 
 assert set(SLAB_COST_ORDER) >= set(SLAB_MODELS)

@@ -9,13 +9,14 @@ command's, with a short time limit, on an empty data directory."""
 
 import math
 import re
+from pathlib import Path
 
 import pytest
 
 import profiles
 from bssrdf_ref.models import get_model, model_names
 from reports.common import ReferenceSet
-from reports.summary import NEAR_SLAB, SLAB_COST_ORDER, SLAB_MODELS, cost_order
+from reports.summary import NEAR, NEAR_SLAB, SLAB_COST_ORDER, SLAB_MODELS, cost_order
 
 SCENE = "slab-ap0p9-tau2-t0-eta1p3"  # σs 0.9, σa 0.1, η 1.3, T = τ = 2
 MEDIUM = ["--sigma-s", "0.9", "--sigma-a", "0.1", "--eta", "1.3"]
@@ -156,3 +157,13 @@ def test_the_half_space_advice_is_unchanged_by_the_slab_options(run_cli):
     code, plain, _ = run_cli(["advise", "--scene", "map-ap0p9-t0-eta1p3"])
     _, asked, _ = run_cli(["advise", "--scene", "map-ap0p9-t0-eta1p3", "--side", "reflect"])
     assert code == 0 and plain == asked and "transmit" not in plain and "multipole" not in plain
+
+
+def test_the_page_states_the_nearness_rule_of_the_code():
+    """docs/advise.md quotes NEAR_SLAB's limits in τ and in the index below."""
+    page = (Path(__file__).resolve().parents[2] / "docs" / "advise.md").read_text(encoding="utf-8")
+    section = page.split("## On a slab", 1)[1]
+    assert f"|Δlog2 τ| ≤ {NEAR_SLAB['log_tau']:g}" in section and "quarter octave" in section
+    assert NEAR_SLAB["log_tau"] == 0.25
+    assert f"|Δη below| ≤ {NEAR_SLAB['eta_below']:g}" in section
+    assert {k: v for k, v in NEAR_SLAB.items() if k not in ("log_tau", "eta_below")} == NEAR  # the half-space's
