@@ -12,11 +12,12 @@ of each (model, face) RMS error from k = 0 to |k| = 1 (a quarter octave in τ) a
 an octave), median and 90th percentile, and how often the advice (the cheapest model within 5%,
 10% and 20% on the top face, the bottom face and both) differs from the one at k = 0.
 
-Measured on this 2-core machine (5e5 photons a run): a quarter octave moved the RMS errors by a
-median 15% of themselves (90th percentile 25%), half an octave by 30% (56%); the advice differed
-from k = 0 in 4 of 270 cases at either step, each where a model's error sat within a point of the
-tolerance. ``NEAR_SLAB["log_tau"] = 0.25`` takes the quarter octave: the catalogue's τ are an octave
-apart, so a τ halfway between two of them (in log) is traced rather than answered from either.
+Measured on this 2-core machine (5e5 photons a run, 90 slabs, 285 (model, face) pairs with an
+error at both thicknesses): a quarter octave moved the RMS errors by a median 15% of themselves
+(90th percentile 29%), half an octave by 30% (59%); the advice differed from the one at k = 0 in 6
+of 324 cases a quarter octave away and in 10 of 324 half an octave away. ``NEAR_SLAB["log_tau"] =
+0.25`` takes the quarter octave: the catalogue's τ are an octave apart, so a τ halfway between two
+of them (in log) is traced rather than answered from either.
 
 Cost: best of 5 of a 1001-point profile on the top face of slabs τ 0.25, 2, 16 at α' 0.5 and 0.99
 (η = 1.3), one thread, for every slab model (the order of ``SLAB_COST_ORDER``).

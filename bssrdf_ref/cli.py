@@ -29,6 +29,7 @@ import re
 import sys
 import tempfile
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +41,7 @@ from .validation import require_finite
 
 __all__ = ["main", "build_parser", "Parser", "parse_range", "parse_names", "add_medium_arguments",
            "medium_from_args", "add_geometry_arguments", "geometry_from_args", "side_from_args", "check_model_side",
-           "models_with_side", "geometry_words",
+           "models_with_side", "geometry_words", "warnings_once",
            "format_profile", "write_output", "write_csv_output", "check_csv_output",
            "profile_comment", "add_model_commands", "add_profile_source",
            "allow_negative_ranges", "parse_count", "check_writable", "plural", "COMMANDS_GROUP", "EXIT_BAD_INPUT",
@@ -240,11 +241,25 @@ def side_from_args(args, geometry, default: str = "reflect") -> str:
     """``--side`` (``default`` when not given), checked against ``geometry``: ``ValueError`` for a
     side the half-space lacks."""
     side = getattr(args, "side", None) or default
-    if side not in geometry.sides and side != "both":
+    if side not in geometry.sides:
         raise ValueError(f"--side {side} needs a slab (--thickness T): the half-space has one face, reflect")
-    if side == "both" and geometry.kind == "halfspace":
-        raise ValueError("--side both needs a slab (--thickness T): the half-space has one face, reflect")
     return side
+
+
+@contextmanager
+def warnings_once(said=frozenset()):
+    """Show each distinct warning of the block once, after it, except those whose text (after the
+    model's name, ``name: text``) is in ``said``: the output says them in a line of its own."""
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("default")  # once per place ("always" would cost a timed loop milliseconds)
+        yield
+    shown = set()
+    for w in seen:
+        text = str(w.message)
+        if text in shown or text.split(": ", 1)[-1] in said:
+            continue
+        shown.add(text)
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def models_with_side(geometry, side: str) -> list[str]:
@@ -423,18 +438,12 @@ def _cmd_total(args) -> int:
             value, how = plane_integral(model, medium, args.theta_i), "plane-integral"
         print(f"{value:.10g} {how}")
         return 0
-    from .models import DomainWarning
-
-    with warnings.catch_warnings(record=True) as seen:  # the line below says what the geometry warning says
-        warnings.simplefilter("always", DomainWarning)
+    said = set() if model.derived_for(geometry) else set(model.geometry_issues(geometry, medium))
+    with warnings_once(said):  # the line below says that a half-space model ignores the thickness
         if model.has_total_on(geometry):
             value, how = model.total_on(medium, args.theta_i, geometry, side), "model-total"
         else:
             value, how = plane_integral(model, medium, args.theta_i, geometry=geometry, side=side), "plane-integral"
-    geometry_notes = set() if model.derived_for(geometry) else set(model.geometry_issues(geometry, medium))
-    for w in seen:
-        if str(w.message).split(": ", 1)[-1] not in geometry_notes:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     quantity = "total diffuse reflectance R" if side == "reflect" else "total diffuse transmittance T"
     if model.derived_for(geometry):
         what = f"{quantity} of the {geometry.describe()}"

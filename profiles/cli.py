@@ -12,13 +12,12 @@ above this one adds outputs to ``compare`` through :func:`add_compare_output` (`
 from __future__ import annotations
 
 import warnings
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from bssrdf_ref.cli import EXIT_BAD_INPUT, add_geometry_arguments
+from bssrdf_ref.cli import EXIT_BAD_INPUT, add_geometry_arguments, warnings_once
 from bssrdf_ref.numtext import signed
 
 __all__ = ["add_commands", "run_scenes", "run_compare", "add_compare_output", "CompareOutcome", "reference_of_run",
@@ -144,22 +143,6 @@ def _require_bins(c, ref, run, side: str = "reflect") -> None:
                          "paths, not flagged heavy-tailed)")
 
 
-@contextmanager
-def _warnings_once(said: set):
-    """Re-emit each distinct warning of the block once, but those whose text (after the model's
-    name) is in ``said``: the output says them in a line of its own."""
-    with warnings.catch_warnings(record=True) as seen:
-        warnings.simplefilter("default")  # once per place: "always" would cost the timed profile milliseconds
-        yield
-    shown = set()
-    for w in seen:
-        text = str(w.message)
-        if text in shown or text.split(": ", 1)[-1] in said:
-            continue
-        shown.add(text)
-        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-
-
 def _compare_model(name: str, ref, run=None, side: str = "reflect") -> CompareOutcome:
     from bssrdf_ref.models import get_model
 
@@ -168,7 +151,7 @@ def _compare_model(name: str, ref, run=None, side: str = "reflect") -> CompareOu
     model = get_model(name)
     sc = ref.scene
     ignores = sc.geometry.kind != "halfspace" and not model.derived_for(sc.geometry)
-    with _warnings_once(set(model.geometry_issues(sc.geometry, sc.medium)) if ignores else set()):
+    with warnings_once(set(model.geometry_issues(sc.geometry, sc.medium)) if ignores else set()):
         curve = model_curve(model, ref, side=side)
         c = compare_model(model, ref, curve=curve, side=side)
     _require_bins(c, ref, run, side)

@@ -427,8 +427,8 @@ SLAB_COST_ORDER = COST_ORDER[:5] + ("multipole", "photon-beam-diffusion", "singl
 #: thickness τ = T σt' is within a quarter octave of the scene's (|Δlog2 τ| <= 0.25; the catalogue's τ
 #: are an octave apart, so a τ halfway between two of them in log is traced rather than answered from
 #: either), and the index below the slab within 0.1 (as η's). Measured (benchmarks/bench_slab_advice.py,
-#: 90 traced slabs): a quarter octave in τ moves the models' RMS errors by a median 15% of themselves,
-#: half an octave by 30%
+#: 90 traced slabs): a quarter octave in τ moves the models' RMS errors by a median 15% of themselves
+#: and changes the advice in 6 of 324 cases, half an octave by 30% and in 10 of 324
 NEAR_SLAB = {**NEAR, "log_tau": 0.25, "eta_below": 0.1}
 
 assert set(SLAB_COST_ORDER) >= set(SLAB_MODELS)
