@@ -118,7 +118,10 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
         mx, rms = float(np.max(np.abs(rel[use]))), float(np.sqrt(np.mean(rel[use] ** 2)))
     else:
         mx = rms = float("nan")
-    terr = None if total is None else float(total / reference.result.total(order, side)[0] - 1.0)
+    terr = None
+    if total is not None:  # a face the tracer saw nothing leave through has no relative error: NaN
+        ref_total = reference.result.total(order, side)[0]
+        terr = float(total / ref_total - 1.0) if ref_total != 0.0 else float("nan")
     return Comparison(mx, rms, terr, int(use.sum()), tuple(x_range), rel, seconds,
                       tuple(float(v) for v in x[bad]), left_out, ranges)
 

@@ -13,13 +13,15 @@ Figure families (``--only`` takes a family or a figure name):
 - ``summary``: the summary table and the cheapest model per scene (:mod:`reports.summary`);
 - ``render``: a lit disk rendered: the slides' estimator, rejection control, images against the
   tracer (:mod:`reports.render`);
-- ``ground-truth``: each stored reference against its precision target (:mod:`reports.ground_truth`).
+- ``ground-truth``: each stored reference against its precision target (:mod:`reports.ground_truth`);
+- ``slab``: the slab atlas, where each model stops holding as a slab thins: totals and RMS profile
+  errors against τ, the thresholds, the deficit laws (:mod:`reports.slab_atlas`, :mod:`reports.slab_figures`).
 
 Examples
 --------
 >>> from reports import FAMILIES
 >>> list(FAMILIES)
-['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth']
+['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth', 'slab']
 """
 
 from __future__ import annotations
@@ -41,11 +43,12 @@ FAMILIES = {
     "summary": "Summary table and the cheapest model within 5% / 10%",
     "render": "Rendering a lit disk: the slides' estimator, rejection control, and the models' images",
     "ground-truth": "Ground truth: each stored reference against its precision target",
+    "slab": "Slab atlas: where each model stops holding as a slab thins",
 }
 
 
 def _figure_names() -> dict[str, str]:
-    from . import accuracy_speed, ground_truth, paper_profiles, render
+    from . import accuracy_speed, ground_truth, paper_profiles, render, slab_atlas
 
     names = {paper_profiles.figure_name(t, e): "paper" for t, e, _ in paper_profiles.CASES}
     names[ground_truth.FIGURE] = "ground-truth"
@@ -53,6 +56,7 @@ def _figure_names() -> dict[str, str]:
     names.update({f"accuracy-speed-{r}": "accuracy-speed" for r in accuracy_speed.REGIMES})
     names.update({"stability-maps": "stability", "appearance-swatches": "appearance", "appearance-glow": "appearance",
                   "summary-table": "summary"})
+    names.update({n: "slab" for n in slab_atlas.FIGURES})
     return names
 
 
@@ -70,7 +74,7 @@ def family_of(name: str) -> str:
 def _scenes_for(family: str) -> list[str]:
     import profiles
 
-    from . import accuracy_speed, appearance, paper_profiles, stability_maps
+    from . import accuracy_speed, appearance, paper_profiles, slab_atlas, stability_maps
 
     if family == "paper":
         return [paper_profiles.panel_scene(s, t, e) for t, e, _ in paper_profiles.CASES for s, _ in paper_profiles.SIGMA_A]
@@ -81,6 +85,8 @@ def _scenes_for(family: str) -> list[str]:
         return stability_maps.map_scenes()
     if family == "appearance":
         return appearance.appearance_scenes()
+    if family == "slab":
+        return slab_atlas.slab_grid().all_names()
     if family in ("render", "ground-truth"):  # no model evaluations: its own disk images / the run records
         return []
     return profiles.scene_names(geometry="halfspace")
@@ -99,7 +105,7 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
     "summary": {...} or None, "index": path, "notes": [...], "evaluator": Evaluator, "seconds": float}."""
     import profiles
 
-    from . import index, paper_profiles
+    from . import index, paper_profiles, slab_atlas
     from .common import PAPER_MODELS, Evaluator, ReferenceSet, check_models
 
     t_start = time.perf_counter()
@@ -133,6 +139,8 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
         + ("" if fresh else f" in {refs.data_dir}") + "; evaluating the models")
     t0 = time.perf_counter()
     ev.prepare(have)
+    if "slab" in families:  # both faces, and the models derived for slabs
+        slab_atlas.prepare(ev, [n for n in have if n in set(_scenes_for("slab"))])
     ev.save_cache()
     log(f"  models evaluated in {time.perf_counter() - t0:.1f} s")
     sections, all_figs, summary_out = {}, [], None
@@ -183,7 +191,7 @@ EVALUATION_FREE = ("render", "ground-truth")
 #: the families by their work on a fresh clone, the largest first (the render section's model
 #: images and measurements; the paper's six figures; the stability maps; ...), so that the last
 #: family to finish is a short one
-_WORK_ORDER = ("render", "paper", "stability", "appearance", "accuracy-speed", "ground-truth", "summary")
+_WORK_ORDER = ("render", "paper", "stability", "slab", "appearance", "accuracy-speed", "ground-truth", "summary")
 
 
 def _longest_first(families) -> list[str]:
@@ -193,11 +201,12 @@ def _longest_first(families) -> list[str]:
 def _build_family(fam: str, ev, out_dir: Path) -> dict:
     """Build one family: {"section", "figures", "summary" (the summary family), "seconds"}, or
     {"failed": message with traceback} (one broken family must not take the others down)."""
-    from . import accuracy_speed, appearance, ground_truth, index, paper_profiles, render, stability_maps, summary
+    from . import (accuracy_speed, appearance, ground_truth, index, paper_profiles, render, slab_atlas, stability_maps,
+                   summary)
 
     builders = {"paper": paper_profiles.build, "accuracy-speed": accuracy_speed.build,
                 "stability": stability_maps.build, "appearance": appearance.build, "render": render.build,
-                "ground-truth": ground_truth.build}
+                "ground-truth": ground_truth.build, "slab": slab_atlas.build}
     t0 = time.perf_counter()
     try:
         if fam == "summary":
@@ -214,7 +223,13 @@ def _build_family(fam: str, ev, out_dir: Path) -> dict:
             extra = figs[-1].data.get("lead", "")
         elif fam == "ground-truth":
             found = {"catalogue": _catalogue_facts(ev, figs[0].data["rows"])}
+        elif fam == "slab":
+            atlas = figs[-1].data
+            found, extra = {"slab": atlas["summary"]}, atlas["lead"]
         section = index.figure_section(fam, FAMILIES[fam], figs, out_dir, lead=extra)
+        if fam == "slab":
+            section["html"] = atlas["html"]
+            section["files"] = [index.relative(p, out_dir) for p in atlas["files"]]
         if found is not None:
             section["facts"] = found
         return {"section": section, "figures": figs, "seconds": time.perf_counter() - t0}

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import profiles
+from bssrdf_ref.geometry import check_side
 from bssrdf_ref.models import get_model, is_plugin
 from bssrdf_ref.numtext import signed as signed_text
 
@@ -205,14 +206,16 @@ def _evaluation_hash() -> str:
     return files_digest([*sorted(Path(profiles.__file__).parent.glob("*.py")), __file__], salt=_code_hash())
 
 
-def _reference_digest(ref) -> str:
-    """A digest of what an evaluation reads of a reference: its bins and, so that a regenerated
-    reference recomputes, its values."""
+def _reference_digest(ref, side: str = "reflect") -> str:
+    """A digest of what an evaluation reads of a reference on ``side``: its bins, its geometry and,
+    so that a regenerated reference recomputes, its values."""
     from bssrdf_ref.storage import array_digest
 
-    x, rd, se = ref.profile()
+    x, rd, se = ref.profile(side=side)
     parts = [ref.plane_tally, repr(float(ref.strip_width)), array_digest(ref.x_edges), array_digest(rd),
              array_digest(se), json.dumps(ref.scene.medium.as_dict(), sort_keys=True), repr(ref.scene.theta_i)]
+    if ref.scene.geometry.kind != "halfspace":
+        parts += [json.dumps(ref.scene.geometry.to_dict(), sort_keys=True), side]
     return hashlib.sha256("|".join(parts).encode()).hexdigest()[:24]
 
 
@@ -240,35 +243,42 @@ class Evaluation:
     message: str = ""
 
 
-def _evaluate(model_name: str, ref, total, fine_x, repeats: int, points: int) -> dict:
-    """The work of one (model, scene) job, run in a forked worker."""
+def _profile(model, sc, x, side: str = "reflect"):
+    """The model's point values at (x, 0) on ``side`` of the scene's geometry (``rd`` on the half-space)."""
+    if sc.geometry.kind == "halfspace":
+        return model.rd(sc.medium, x, 0.0, sc.theta_i)
+    return model.exitance(sc.medium, x, 0.0, sc.theta_i, sc.geometry, side)
+
+
+def _evaluate(model_name: str, ref, total, fine_x, repeats: int, points: int, side: str = "reflect") -> dict:
+    """The work of one (model, scene, side) job, run in a forked worker."""
     m, sc = get_model(model_name), ref.scene
-    curve = profiles.model_curve(m, ref)
+    curve = profiles.model_curve(m, ref, side=side)
     if total is None:
-        total = float(profiles.model_total(m, ref))
+        total = float(profiles.model_total(m, ref, side))
     x = np.linspace(ref.x_edges[0], ref.x_edges[-1], points)
-    pts = m.rd(sc.medium, x, 0.0, sc.theta_i)  # also the warm-up of the timing
+    pts = _profile(m, sc, x, side)  # also the warm-up of the timing
     best = math.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        m.rd(sc.medium, x, 0.0, sc.theta_i)
+        _profile(m, sc, x, side)
         best = min(best, time.perf_counter() - t0)
     allv = np.concatenate([pts, curve])
     fin = np.isfinite(allv)
     health = Health(int((allv[fin] < 0).sum()), int((~fin).sum()), int((allv[fin] == 0).sum()), int(allv.size))
-    fine = None if fine_x is None else m.rd(sc.medium, fine_x, 0.0, sc.theta_i)
+    fine = None if fine_x is None else _profile(m, sc, fine_x, side)
     return {"curve": curve, "total": total, "seconds": best, "health": health, "fine": fine}
 
 
 def _evaluate_models(pairs, ref, fine_x, repeats: int, points: int) -> dict:
-    """:func:`_evaluate` of each (model, cached total or None) of ``pairs`` on one scene, in one
-    worker: {model: ("ok", values) or ("error", message)}; one model's error spares the others."""
+    """:func:`_evaluate` of each ((model, side), cached total or None) of ``pairs`` on one scene, in
+    one worker: {(model, side): ("ok", values) or ("error", message)}; one model's error spares the others."""
     out = {}
-    for mn, total in pairs:
+    for (mn, side), total in pairs:
         try:
-            out[mn] = ("ok", _evaluate(mn, ref, total, fine_x, repeats, points))
+            out[(mn, side)] = ("ok", _evaluate(mn, ref, total, fine_x, repeats, points, side))
         except Exception as exc:  # recorded as that model's status, as a worker of its own would
-            out[mn] = ("error", f"{type(exc).__name__}: {exc}")
+            out[(mn, side)] = ("error", f"{type(exc).__name__}: {exc}")
     return out
 
 
@@ -329,9 +339,9 @@ class Evaluator:
             return {}
         return doc.get("evaluations", {}) if doc.get("hash") == self._evals_hash else {}
 
-    def _evaluation_key(self, model_name: str, ref, fine_x) -> str:
+    def _evaluation_key(self, model_name: str, ref, fine_x, side: str = "reflect") -> str:
         fx = "" if fine_x is None else hashlib.sha256(np.ascontiguousarray(fine_x, dtype=float).tobytes()).hexdigest()
-        return "|".join([self._total_key(model_name, ref.scene), _reference_digest(ref), fx,
+        return "|".join([self._total_key(model_name, ref.scene, side), _reference_digest(ref, side), fx,
                          f"{self.timing_repeats}x{self.timing_points}"])
 
     def save_cache(self) -> None:
@@ -352,44 +362,51 @@ class Evaluator:
         self._dirty = False
 
     @staticmethod
-    def _total_key(model_name, sc) -> str:
+    def _total_key(model_name, sc, side: str = "reflect") -> str:
+        """The key of a model's total: the model, the medium and θi, and the geometry and side where the
+        model is derived for the scene's geometry (elsewhere it gives its half-space reflectance, the
+        half-space's total)."""
         plugin = _plugin_hash(model_name)
+        own = sc.geometry.kind != "halfspace" and get_model(model_name).derived_for(sc.geometry)
+        where = f"|{json.dumps(sc.geometry.to_dict(), sort_keys=True)}|{side}" if own else ""
         return (f"{model_name}{'@' + plugin if plugin else ''}|{json.dumps(sc.medium.as_dict(), sort_keys=True)}"
-                f"|{sc.theta_i!r}")
+                f"|{sc.theta_i!r}{where}")
 
     # -- evaluations
-    def prepare(self, scene_names, models=None) -> None:
+    def prepare(self, scene_names, models=None, sides=("reflect",)) -> None:
         """Evaluate every model of ``models`` (default: the evaluator's) on every scene of
-        ``scene_names`` that has a reference and is not evaluated yet, in parallel workers."""
+        ``scene_names`` that has a reference and is not evaluated yet, on each of ``sides`` that
+        the scene has and the model gives (``Model.supports``), in parallel workers."""
         from .isolated import run_isolated
 
         models = self.models if models is None else tuple(models)
-        pending = {}  # (model, scene) -> the cached total or None
+        pending = {}  # (model, scene, side) -> the cached total or None
         for sn in scene_names:
             ref = self.refs.get(sn)
             if ref is None:
                 continue
             for mn in models:
-                if (mn, sn) in self._eval:
-                    continue
-                cached = self._evals.get(self._evaluation_key(mn, ref, self.fine_x.get(sn)))
-                if cached is not None:
-                    self._eval[(mn, sn)] = cached
-                    continue
-                pending[(mn, sn)] = self._totals.get(self._total_key(mn, ref.scene))
+                for side in sides:
+                    key = (mn, sn, side)
+                    if key in self._eval or side not in ref.sides:
+                        continue
+                    if not get_model(mn).supports(ref.scene.geometry, side):
+                        self._eval[key] = Evaluation("unsupported", message=f"{mn} has no {side} side on a "
+                                                                            f"{ref.scene.geometry.describe()}")
+                        continue
+                    cached = self._evals.get(self._evaluation_key(mn, ref, self.fine_x.get(sn), side))
+                    if cached is not None:
+                        self._eval[key] = cached
+                        continue
+                    pending[key] = self._totals.get(self._total_key(mn, ref.scene, side))
         if not pending:
             return
-        # compile / load the built-in kernels once, before forking; a plug-in, which might not
-        # return, warms up in its own workers only
-        for mn in {k[0] for k in pending if not is_plugin(k[0])}:
-            with warnings.catch_warnings(), np.errstate(all="ignore"):
-                warnings.simplefilter("ignore")
-                get_model(mn).rd(profiles.scene("paper-sa0p1-t0-eta1").medium, np.array([0.5, 1.0]), 0.0, 30.0)
+        self._warm_up({(mn, self.refs.get(sn).scene.geometry.kind, side) for mn, sn, side in pending})
         # the built-in models of a scene in one worker (a fork per model and scene costs a third of
         # the work); a plug-in model alone, and a scene's models one by one again if their worker fails
         grouped: dict = {}
-        for mn, sn in pending:
-            grouped.setdefault(sn if not is_plugin(mn) else (mn, sn), []).append(mn)
+        for mn, sn, side in pending:
+            grouped.setdefault(sn if not is_plugin(mn) else (mn, sn), []).append((mn, side))
         jobs, limits = {}, {}
         for key, names in grouped.items():
             sn = key if isinstance(key, str) else key[1]
@@ -399,76 +416,102 @@ class Evaluator:
         for key, out in run_isolated(jobs, workers=self.workers, timeout=self.timeout, timeouts=limits).items():
             sn = key if isinstance(key, str) else key[1]
             if out.status == "ok":
-                for mn, (status, value) in out.value.items():
-                    self._record(mn, sn, status, value)
+                for (mn, side), (status, value) in out.value.items():
+                    self._record(mn, sn, side, status, value)
             elif len(grouped[key]) > 1:
-                retry.update({(mn, sn): self._job([mn], sn, pending) for mn in grouped[key]})
+                retry.update({(mn, sn, side): self._job([(mn, side)], sn, pending) for mn, side in grouped[key]})
             else:
-                self._record(grouped[key][0], sn, out.status, out.message)
-        for (mn, sn), out in run_isolated(retry, workers=self.workers, timeout=self.timeout).items():
-            status, value = out.value[mn] if out.status == "ok" else (out.status, out.message)
-            self._record(mn, sn, status, value)
+                mn, side = grouped[key][0]
+                self._record(mn, sn, side, out.status, out.message)
+        for (mn, sn, side), out in run_isolated(retry, workers=self.workers, timeout=self.timeout).items():
+            status, value = out.value[(mn, side)] if out.status == "ok" else (out.status, out.message)
+            self._record(mn, sn, side, status, value)
+
+    @staticmethod
+    def _warm_up(kinds) -> None:
+        """Compile / load the built-in models' kernels once, before forking, for each (model,
+        geometry kind, side) of ``kinds``; a plug-in, which might not return, warms up in its own
+        workers only."""
+        from bssrdf_ref.geometry import Slab
+
+        medium = profiles.scene("paper-sa0p1-t0-eta1").medium
+        x = np.array([0.5, 1.0])
+        for mn, kind, side in kinds:
+            if is_plugin(mn):
+                continue
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore")
+                m = get_model(mn)
+                if kind == "halfspace":
+                    m.rd(medium, x, 0.0, 30.0)
+                else:
+                    m.exitance(medium, x, 0.0, 30.0, Slab(2.0), side)
 
     def _job(self, names, scene_name: str, pending: dict):
-        """A job evaluating the models ``names`` on one scene: {model: ("ok", values) or ("error", message)}."""
+        """A job evaluating the (model, side) pairs ``names`` on one scene:
+        {(model, side): ("ok", values) or ("error", message)}."""
         ref, fx = self.refs.get(scene_name), self.fine_x.get(scene_name)
-        return lambda: _evaluate_models([(mn, pending[(mn, scene_name)]) for mn in names], ref, fx,
-                                        self.timing_repeats, self.timing_points)
+        return lambda: _evaluate_models([((mn, side), pending[(mn, scene_name, side)]) for mn, side in names], ref,
+                                        fx, self.timing_repeats, self.timing_points)
 
-    def _record(self, mn: str, sn: str, status: str, value) -> None:
-        """Keep the outcome of one (model, scene) evaluation, and cache it (and its total) when it succeeded."""
+    def _record(self, mn: str, sn: str, side: str, status: str, value) -> None:
+        """Keep the outcome of one (model, scene, side) evaluation, and cache it (and its total) when it succeeded."""
         if status != "ok":
-            self._eval[(mn, sn)] = Evaluation(status, message=str(value).splitlines()[0] if value else "")
+            self._eval[(mn, sn, side)] = Evaluation(status, message=str(value).splitlines()[0] if value else "")
             return
         v = value
-        self._eval[(mn, sn)] = Evaluation("ok", v["curve"], v["total"], v["seconds"], v["health"], v["fine"])
+        e = self._eval[(mn, sn, side)] = Evaluation("ok", v["curve"], v["total"], v["seconds"], v["health"], v["fine"])
         ref = self.refs.get(sn)
-        self._evals[self._evaluation_key(mn, ref, self.fine_x.get(sn))] = self._eval[(mn, sn)]
+        self._evals[self._evaluation_key(mn, ref, self.fine_x.get(sn), side)] = e
         self._evals_dirty = True
-        key = self._total_key(mn, ref.scene)
+        key = self._total_key(mn, ref.scene, side)
         if key not in self._totals:
             self._totals[key] = v["total"]
             self._dirty = True
 
-    def evaluation(self, model_name: str, scene_name: str) -> Evaluation | None:
-        """The evaluation of the model on the scene (None when the scene has no reference)."""
-        if self.refs.get(scene_name) is None:
+    def evaluation(self, model_name: str, scene_name: str, side: str = "reflect") -> Evaluation | None:
+        """The evaluation of the model on the scene's ``side`` (None when the scene has no
+        reference; status ``"unsupported"`` where the model has no such side, ``Model.supports``)."""
+        ref = self.refs.get(scene_name)
+        if ref is None:
             return None
-        if (model_name, scene_name) not in self._eval:
-            self.prepare([scene_name], models=[model_name])
-        return self._eval[(model_name, scene_name)]
+        check_side(ref.scene.geometry, side)
+        if (model_name, scene_name, side) not in self._eval:
+            self.prepare([scene_name], models=[model_name], sides=[side])
+        return self._eval[(model_name, scene_name, side)]
 
-    def status(self, model_name: str, scene_name: str) -> str:
-        e = self.evaluation(model_name, scene_name)
+    def status(self, model_name: str, scene_name: str, side: str = "reflect") -> str:
+        e = self.evaluation(model_name, scene_name, side)
         return "missing" if e is None else e.status
 
-    def curve(self, model_name, scene_name):
-        e = self.evaluation(model_name, scene_name)
+    def curve(self, model_name, scene_name, side: str = "reflect"):
+        e = self.evaluation(model_name, scene_name, side)
         return None if e is None else e.curve
 
-    def total(self, model_name, scene_name):
-        e = self.evaluation(model_name, scene_name)
+    def total(self, model_name, scene_name, side: str = "reflect"):
+        e = self.evaluation(model_name, scene_name, side)
         return None if e is None else e.total
 
-    def seconds(self, model_name, scene_name):
-        e = self.evaluation(model_name, scene_name)
+    def seconds(self, model_name, scene_name, side: str = "reflect"):
+        e = self.evaluation(model_name, scene_name, side)
         return None if e is None else e.seconds
 
-    def health(self, model_name, scene_name):
-        e = self.evaluation(model_name, scene_name)
+    def health(self, model_name, scene_name, side: str = "reflect"):
+        e = self.evaluation(model_name, scene_name, side)
         return None if e is None else e.health
 
-    def comparison(self, model_name: str, scene_name: str) -> profiles.Comparison | None:
-        """``profiles.compare`` of the model's curve and total against the reference view of
-        ``profiles.reference_order`` (None if the scene has no reference or the model failed)."""
-        key = (model_name, scene_name)
+    def comparison(self, model_name: str, scene_name: str, side: str = "reflect") -> profiles.Comparison | None:
+        """``profiles.compare`` of the model's curve and total on ``side`` against the reference view
+        of ``profiles.reference_order`` (None if the scene has no reference or the model failed or
+        lacks the side)."""
+        key = (model_name, scene_name, side)
         if key not in self._cmp:
-            e = self.evaluation(model_name, scene_name)
+            e = self.evaluation(model_name, scene_name, side)
             if e is None or e.status != "ok":
                 self._cmp[key] = None
             else:
                 self._cmp[key] = profiles.compare(e.curve, self.refs.get(scene_name), total=e.total,
-                                                  seconds=e.seconds,
+                                                  seconds=e.seconds, side=side,
                                                   order=profiles.reference_order(get_model(model_name)))
         return self._cmp[key]
 

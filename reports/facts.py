@@ -41,10 +41,11 @@ from .common import OUT_DIR, short_label
 
 __all__ = ["BLOCKS", "ROOT", "claim_rows", "regime_rows", "catalogue_state", "catalogue_lines", "store_size",
            "targets_rows", "collect", "render_block", "blocks_in", "rewrite", "stale_blocks", "pages", "main",
-           "markdown_table", "html_table", "claim_count", "labels_note", "CLAIM_NOTE"]
+           "markdown_table", "html_table", "claim_count", "labels_note", "CLAIM_NOTE", "slab_rows", "slab_sentences",
+           "SLAB_NOTE"]
 
 ROOT = Path(__file__).resolve().parents[1]
-BLOCKS = ("findings", "catalogue", "targets")
+BLOCKS = ("findings", "catalogue", "targets", "slab")
 _MARK = re.compile(r"(<!-- facts:(?P<name>[a-z-]+) -->\n)(?P<body>.*?)(<!-- /facts:(?P=name) -->)", re.S)
 
 
@@ -161,6 +162,82 @@ def catalogue_lines(c: dict) -> list[list[str]]:
     return rows
 
 
+# ---- the slab atlas ------------------------------------------------------------------------------
+SLAB_NOTE = ("holds from: the thinnest slab of the catalogue from which the total and the RMS profile error are both "
+             "within 5% of the tracer's at every thicker one; exact half-space R: where adding-doubling's "
+             "R_halfspace / R_slab - 1 reaches 5%; k: the fitted rate of R_halfspace - R_slab and of T in e^(-k τ_d), "
+             "τ_d = T σtr, with transport's asymptote in brackets (diffusion's: 2 and 1)")
+
+
+def _tau(v) -> str:
+    return "none" if v is None else f"τ ≥ {v:g}"
+
+
+def _rate(r) -> str:
+    if r is None:
+        return "too few points"
+    return f"{r['k']:.2f} ± {r['k_err']:.2f} ({r['transport']:.2f})"
+
+
+def slab_rows(s: dict) -> list[list[str]]:
+    """The slab atlas's findings (:func:`reports.slab_figures.summary`) per case and albedo: the
+    thickness below which an exact half-space total errs by over 5%, the half-space model that
+    holds from the thinnest slab (the cheapest among equals), each slab model's thresholds on R and
+    T, and the fitted rates against transport's asymptote."""
+    from .summary import cost_order
+
+    slab_models = s["slab_models"]
+    head = ["θi, η", "α'", "exact half-space R within 5%", "half-space model holding on the thinnest slab"]
+    head += [f"{short_label(m)} holds from (R; T)" for m in slab_models] + ["k of R's deficit", "k of T"]
+    rows = [head]
+    for c in s["cells"]:
+        row = [f"{c['theta_i']:g}°, {c['eta']:g}", f"{c['albedo']:g}",
+               "n/a" if c["halfspace_below"] is None else f"τ ≥ {c['halfspace_below']:.2g}"]
+        if not c["have"]:
+            rows.append(row + ["no reference"] * (1 + len(slab_models)) + ["", ""])
+            continue
+        held = [(c["models"][m]["reflect"], m) for m in cost_order(s["halfspace_models"])
+                if m in c["models"] and c["models"][m].get("reflect") is not None]
+        best = min(held, key=lambda tm: tm[0]) if held else None
+        row.append("none" if best is None else f"{short_label(best[1])}, τ ≥ {best[0]:g}")
+        for m in slab_models:
+            got = c["models"].get(m, {})
+            row.append(f"{_tau(got.get('reflect'))}; {_tau(got.get('transmit'))}" if got else "no data")
+        rates = c["rates"]
+        row += [_rate(rates.get("reflect")), _rate(rates.get("transmit"))]
+        rows.append(row)
+    return rows
+
+
+def slab_sentences(s: dict) -> list[str]:
+    """What the atlas found, in sentences whose numbers come from :func:`reports.slab_figures.summary`."""
+    n, miss = s["scenes"], s["missing"]
+    out = []
+    if miss == n:
+        out.append(f"None of the {n} slab scenes has a usable reference yet (run 'make references'): the atlas shows "
+                   "adding-doubling's exact totals and the models, without the tracer.")
+    elif miss:
+        out.append(f"{n - miss} of the {n} slab scenes have a reference; the others are left out.")
+    bounds = [c["halfspace_below"] for c in s["cells"] if c["halfspace_below"] is not None]
+    if bounds:
+        out.append(f"An exact half-space total is more than 5% above the slab's reflectance below τ = "
+                   f"{min(bounds):.2g} to {max(bounds):.2g} mean free paths, depending on the albedo and the case: no "
+                   "half-space model's total can do better on thinner slabs.")
+    rates = [(c, side, c["rates"][side]) for c in s["cells"] for side in ("reflect", "transmit")
+             if c["rates"].get(side)]
+    if rates:
+        hi = max((r for r in rates if r[1] == "reflect"), key=lambda r: r[0]["albedo"], default=None)
+        ht = max((r for r in rates if r[1] == "transmit"), key=lambda r: r[0]["albedo"], default=None)
+        parts = []
+        for r, law in ((hi, "R's deficit"), (ht, "T")):
+            if r is not None:
+                c, _, v = r
+                parts.append(f"{law} falls at k = {v['k']:.2f} ± {v['k_err']:.2f} at α' = {c['albedo']:g} "
+                             f"(θi = {c['theta_i']:g}°, η = {c['eta']:g}), transport's asymptote {v['transport']:.2f}")
+        out.append("Fitted to the tracer, " + "; ".join(parts) + " (diffusion: 2 and 1).")
+    return out
+
+
 # ---- the catalogue's targets (no data needed) ---------------------------------------------------
 _FAMILY = {"paper": "the paper's panels", "jensen": "Jensen et al. 2001 materials",
            "narasimhan": "Narasimhan et al. 2006 materials", "stress": "the stress set", "map": "the stability maps"}
@@ -259,6 +336,9 @@ def render_block(name: str, facts: dict | None) -> str:
         raise ValueError(f"block {name!r} needs the facts of the stored data (reports.facts.collect)")
     if name == "catalogue":
         return _catalogue_list(facts["catalogue"])
+    if name == "slab":
+        return "\n".join([" ".join(slab_sentences(facts["slab"])), "", markdown_table(slab_rows(facts["slab"])), "",
+                          SLAB_NOTE[:1].upper() + SLAB_NOTE[1:] + ".", ""])
     if name == "findings":
         held, n = claim_count(facts["claim"])
         return "\n".join([

@@ -11,10 +11,10 @@ import html
 import json
 from pathlib import Path
 
-__all__ = ["figure_section", "summary_section", "write_index", "MANIFEST"]
+__all__ = ["figure_section", "summary_section", "write_index", "relative", "MANIFEST"]
 
 MANIFEST = "manifest.json"
-_ORDER = ("paper", "accuracy-speed", "stability", "appearance", "summary", "render", "ground-truth")
+_ORDER = ("paper", "accuracy-speed", "stability", "appearance", "summary", "slab", "render", "ground-truth")
 
 _CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em auto;padding:0 1em;max-width:1500px;color:#222;line-height:1.4}
@@ -40,8 +40,12 @@ p.lead{max-width:1100px}
 """
 
 
-def _rel(p, out_dir: Path) -> str:
-    return Path(p).resolve().relative_to(out_dir.resolve()).as_posix()
+def relative(p, out_dir) -> str:
+    """The path of ``p`` relative to ``out_dir``, as the page links it."""
+    return Path(p).resolve().relative_to(Path(out_dir).resolve()).as_posix()
+
+
+_rel = relative
 
 
 def figure_section(family: str, title: str, figs, out_dir, lead: str = "") -> dict:
@@ -117,6 +121,14 @@ def _findings_html(secs: dict) -> str:
                      + f"<p class='files'>{e(facts.labels_note(adv['models']))}</p></div>")
     else:
         parts.append("<div><h3>Per regime</h3>" + missing("summary") + "</div>")
+    slab = found("slab")
+    if slab is not None:
+        parts.append("<div><h3><a href='#slab'>Thin slabs</a>: where the models stop holding</h3>"
+                     + "".join(f"<p>{e(t)}</p>" for t in facts.slab_sentences(slab["slab"]))
+                     + facts.html_table(facts.slab_rows(slab["slab"]))
+                     + f"<p class='files'>{e(facts.SLAB_NOTE[:1].upper() + facts.SLAB_NOTE[1:])}.</p></div>")
+    else:
+        parts.append("<div><h3>Thin slabs</h3>" + missing("slab") + "</div>")
     return ("<section id='findings'><h2>What the report finds</h2><div class='facts-row'>" + "".join(parts)
             + "</div></section>")
 
