@@ -3,8 +3,9 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: test test-all reports references bench clean
+.PHONY: test test-all reports references docs bench clean
 
 # constraints.txt: the dependency versions the stored references and docs were made with; pip
 # byte-compiles on one core (about half of its install time), compileall -j 0 on every core (the
@@ -25,8 +26,8 @@ $(STAMP): pyproject.toml constraints.txt
 test: $(STAMP)
 	$(PY) -m pytest
 
-## make test-all: every test, the slow statistical ones included
-test-all: $(STAMP)
+## make test-all: every test, the slow statistical ones included (and the API reference's build)
+test-all: $(STAMP) $(DOCS_STAMP)
 	$(PY) -m pytest -m "slow or not slow"
 
 ## make reports: the comparison plots and tables into reports/out/ from the stored references
@@ -39,6 +40,15 @@ references: $(STAMP)
 	$(PY) -m profiles $(if $(SCHEDULER),--scheduler $(SCHEDULER))
 	$(PY) -m profiles.disk_images
 
+## make docs: the API reference, built from the docstrings, into docs/_build/html (Sphinx, numpydoc)
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test,dask,docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	$(PY) -m sphinx -W --keep-going -q -b html docs/api docs/_build/html
+	@echo "the API reference: docs/_build/html/index.html"
+
 ## make bench: model, tracer and render-estimator throughput
 bench: $(STAMP)
 	$(PY) benchmarks/bench_models.py
@@ -47,5 +57,5 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_startup.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info
+	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info docs/_build docs/api/generated
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -41,15 +41,21 @@ class DomainWarning(UserWarning):
 class Model:
     """Base class of the analytic models.
 
-    Class attributes
-    ----------------
-    name : registry name (``standard-dipole`` ...).
-    label : short legend label.
-    reference : paper and equations.
-    orders : ``"all"``, ``"multiple"`` or ``"single"``: which scattering orders the curve holds.
-    directional : True when Rd(x, y) depends on θi beyond the factor T12(θi) (not radially symmetric).
-    geometries : the geometry kinds (:mod:`bssrdf_ref.geometry`) the model is derived for; every
-        model is derived for the half-space.
+    Attributes
+    ----------
+    name : str
+        Registry name (``standard-dipole`` ...).
+    label : str
+        Short legend label.
+    reference : str
+        Paper and equations.
+    orders : str
+        ``"all"``, ``"multiple"`` or ``"single"``: which scattering orders the curve holds.
+    directional : bool
+        True when Rd(x, y) depends on θi beyond the factor T12(θi) (not radially symmetric).
+    geometries : tuple of str
+        The geometry kinds (:mod:`bssrdf_ref.geometry`) the model is derived for; every model is
+        derived for the half-space.
     """
 
     name: str = ""

@@ -1,14 +1,14 @@
 """Burley's normalized diffusion with the Christensen & Burley 2015 scaling fits.
 
 Formula (Christensen & Burley 2015, Pixar technical memo 15-04)
---------------------------------------------------------------
+---------------------------------------------------------------
 The reflectance profile (memo eq. 2-3), with d = l / s:
 
     R(r) = A (e^{-r/d} + e^{-r/(3d)}) / (8 pi d r),      2 pi ∫_0^∞ R(r) r dr = A,
 
 whose radial cdf is 1 - e^{-r/d}/4 - 3 e^{-r/(3d)}/4 (memo eq. 11). A is the surface albedo (the
 total diffuse reflectance, single scattering included: ``orders = "all"``) and s(A) one of the
-memo's hand-made fits to Monte Carlo profiles of a half-space with isotropic scattering:
+memo's hand-made fits to Monte Carlo profiles of a half-space with isotropic scattering::
 
     searchlight, mean free path  l = 1/sigma_t'   s = 1.85 - A + 7 |A - 0.8|^3     (eq. 5)
     diffuse surface transmission, l = 1/sigma_t'  s = 1.9 - A + 3.5 (A - 0.8)^2    (eq. 6)

@@ -15,13 +15,16 @@ Formulas
   H(μ) = 1 + (α/2) μ H(μ) ∫₀¹ H(μ')/(μ + μ') dμ';
   alternative form 1/H(μ) = √(1−α) + (α/2) ∫₀¹ μ' H(μ')/(μ + μ') dμ'.
 * Moment relation (ch. V): H₀ = ∫₀¹ H dμ = (2/α)(1 − √(1−α)); at α = 1, H₁ = 2/√3.
-* Integral representation (ch. V; Stibbs & Weir 1959 use the same one for their tables):
-  ln H(μ) = −(μ/π) ∫₀^{π/2} ln(1 − α t cot t) / (cos²t + μ² sin²t) dt
-          = −(μ/π) ∫₀^∞ ln T(x) / (1 + μ²x²) dx,   T(x) = 1 − α arctan(x)/x   (x = tan t).
+* Integral representation (ch. V; Stibbs & Weir 1959 use the same one for their tables)::
+
+    ln H(μ) = −(μ/π) ∫₀^{π/2} ln(1 − α t cot t) / (cos²t + μ² sin²t) dt
+            = −(μ/π) ∫₀^∞ ln T(x) / (1 + μ²x²) dx,   T(x) = 1 − α arctan(x)/x   (x = tan t).
+
 * Law of diffuse reflection for isotropic scattering (ch. IV): R(μ, μ0) = (α/4) H(μ) H(μ0)/(μ + μ0);
   first order alone: R₁(μ, μ0) = (α/4)/(μ + μ0).
 * Plane albedo A(μ0) = 1 − √(1−α) H(μ0) (all orders), its first-order part
   A₁(μ0) = (α/2)[1 − μ0 ln((1 + μ0)/μ0)], spherical albedo A* = 1 − 2√(1−α) H₁.
+
 Equation numbers in Chandrasekhar's book were not checked here; chapters are cited.
 
 Numerics

@@ -30,7 +30,7 @@ paper's oblique equations were not available to us; this is the natural reading 
 of the line-source integral.]
 
 Single scattering ([PBD], the "diffuse exact single-scattering term")
------------------------------------------------------------------
+---------------------------------------------------------------------
 The paper's single-scattering term is the exact first-order exitance with the *unreduced* σs, σt
 and the HG phase function, integrated along the refracted beam from the critical-angle depth on
 (identical, at normal incidence, to the authors' ``single_scattering_profile``). It is computed

@@ -1,7 +1,7 @@
 """The classical dipole of Jensen, Marschner, Levoy & Hanrahan 2001 ("standard dipole").
 
 Formula (Jensen et al. 2001, §2.4, eq. 4; D and sigma_tr as in §2.3)
--------------------------------------------------------------------
+--------------------------------------------------------------------
 A positive isotropic point source of power alpha' at depth z_r = 1/sigma_t' and a negative image
 at height z_v = z_r + 4 A D above the surface, classical diffusion D = 1/(3 sigma_t'),
 sigma_tr = sqrt(3 sigma_a sigma_t'). The diffuse reflectance is the outward flux -D dphi/dz:
