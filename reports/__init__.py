@@ -201,12 +201,12 @@ def _longest_first(families) -> list[str]:
 def _build_family(fam: str, ev, out_dir: Path) -> dict:
     """Build one family: {"section", "figures", "summary" (the summary family), "seconds"}, or
     {"failed": message with traceback} (one broken family must not take the others down)."""
-    from . import (accuracy_speed, appearance, ground_truth, index, paper_profiles, render, slab_atlas, stability_maps,
-                   summary)
+    from . import (accuracy_speed, appearance, ground_truth, index, paper_profiles, render, slab_figures,
+                   stability_maps, summary)
 
     builders = {"paper": paper_profiles.build, "accuracy-speed": accuracy_speed.build,
                 "stability": stability_maps.build, "appearance": appearance.build, "render": render.build,
-                "ground-truth": ground_truth.build, "slab": slab_atlas.build}
+                "ground-truth": ground_truth.build, "slab": slab_figures.build}
     t0 = time.perf_counter()
     try:
         if fam == "summary":

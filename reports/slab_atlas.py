@@ -1,4 +1,5 @@
-"""The slab atlas (issue 27): where each model stops holding as a slab thins.
+"""The slab atlas (issue 27): where each model stops holding as a slab thins (the data; the
+figures, tables and files: :mod:`reports.slab_figures`).
 
 The scenes are the catalogue's slabs (``profiles.scenes(geometry="slab")``): σt' = 1, g = 0, the
 medium -T < z < 0 with T = τ mean free paths, for each reduced albedo α' and each case (θi, η) of
@@ -52,7 +53,7 @@ __all__ = ["TOLERANCE", "RESOLVED", "SIDES", "TOTALS_ONLY", "SlabGrid", "slab_gr
            "profile_models", "prepare", "adding_doubling_totals", "totals_data", "rms_data", "holds_from",
            "crossing", "Threshold", "threshold", "threshold_rows", "DecayFit", "fit_decay", "fit_window", "P_MIN",
            "transport_rate",
-           "deficit_data", "missing_scenes", "build", "FIGURES"]
+           "deficit_data", "missing_scenes", "FIGURES"]
 
 #: the relative error (of the total, and RMS over the profile's bins) within which a model holds
 TOLERANCE = 0.05
@@ -311,8 +312,10 @@ def crossing(taus, err, tolerance: float = TOLERANCE) -> float | None:
     :func:`holds_from`'s to that passing one, by linear interpolation of log err in log τ; None
     where there is no such pair (it holds everywhere, fails at the thickest, or a value is missing).
 
-    >>> round(crossing([1, 2, 4], [0.2, 0.05 ** 0.5 * 0.2 ** 0.5, 0.01]), 6)   # the geometric mean
+    >>> round(crossing([1, 4], [0.2, 0.0125]), 6)  # 0.05 is the geometric mean of the two errors
     2.0
+    >>> round(crossing([1, 2, 4], [0.2, 0.1, 0.01]), 3)  # between 2 (fails) and 4 (holds)
+    2.464
     """
     taus, err = np.asarray(taus, float), np.asarray(err, float)
     ok = [None if not np.isfinite(e) else bool(e <= tolerance) for e in err]
@@ -554,10 +557,3 @@ def deficit_data(totals: dict, resolved: float = RESOLVED) -> dict:
                               "transport": transport_rate(m.albedo_reduced, sigma_tr, side)}
     return out
 
-
-# ---- the figures ---------------------------------------------------------------------------------
-def build(ev, out_dir) -> list:
-    """The atlas's figures (:data:`FIGURES`), their data, and the tables (``Figure.data``)."""
-    from . import slab_figures
-
-    return slab_figures.build(ev, out_dir)
