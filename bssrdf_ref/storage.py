@@ -66,9 +66,15 @@ def array_digest(a: np.ndarray) -> str:
     return h.hexdigest()
 
 
+#: hex digits of an array's SHA-256 that a manifest keeps: 64 bits, which no corruption of a file
+#: matches by chance (a run file lists about 85 arrays; the full 64 digits were a fifth of its size)
+MANIFEST_DIGITS = 16
+
+
 def array_manifest(arrays: dict) -> dict:
-    """{name: {"shape", "dtype", "sha256"}} of ``arrays``, in name order: what a manifest lists."""
-    return {k: {"shape": list(v.shape), "dtype": v.dtype.str, "sha256": array_digest(v)}
+    """{name: {"shape", "dtype", "sha256"}} of ``arrays``, in name order: what a manifest lists
+    (``sha256``: the first :data:`MANIFEST_DIGITS` hex digits of :func:`array_digest`)."""
+    return {k: {"shape": list(v.shape), "dtype": v.dtype.str, "sha256": array_digest(v)[:MANIFEST_DIGITS]}
             for k, v in sorted(arrays.items())}
 
 
@@ -78,7 +84,10 @@ def mismatched_arrays(arrays: dict, listed: dict) -> list[str]:
     def digest(entry):
         return entry["sha256"] if isinstance(entry, dict) else entry
 
-    return [k for k, v in listed.items() if k not in arrays or array_digest(arrays[k]) != digest(v)]
+    def matches(a, d) -> bool:  # a listed digest is the whole SHA-256 or its first MANIFEST_DIGITS
+        return isinstance(d, str) and len(d) >= MANIFEST_DIGITS and array_digest(a).startswith(d)
+
+    return [k for k, v in listed.items() if k not in arrays or not matches(arrays[k], digest(v))]
 
 
 def files_digest(paths, salt: str = "") -> str:

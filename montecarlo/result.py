@@ -21,14 +21,15 @@ can be computed again without tracing (:meth:`Result.batch_sums`, :meth:`Result.
 runs stored before them have neither.
 The weight windows of a run with variance reduction: ``windows/<i>/lower_bounds`` (and
 ``windows/<i>/upper_bounds`` unless they are one ratio times the lower ones), the rest of each
-window, its digest and its rounds in ``stats["windows"]`` (:meth:`Result.windows`).
+window, its digest and its rounds in ``stats["windows"]`` (:meth:`Result.windows`); a stored
+reference keeps them compactly (:meth:`Result.with_compact_windows`).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,7 @@ from bssrdf_ref.storage import array_manifest, atomic_write, mismatched_arrays
 
 from .tallies import PLANE_TALLIES, TallySpec, tally_name
 
-__all__ = ["Result", "FORMAT", "run_paths", "BATCH_PHOTONS", "energy_names"]
+__all__ = ["Result", "FORMAT", "run_paths", "read_run_files", "BATCH_PHOTONS", "energy_names"]
 
 FORMAT = "bssrdf-ref-mc/1"
 _MANIFEST_KEY = "__manifest__"
@@ -152,12 +153,27 @@ class Result:
 
     def windows(self) -> list:
         """[(rounds, montecarlo.variance.WeightWindows)]: the weight windows the run's rounds used
-        (arrays ``windows/<i>/...``, record ``stats["windows"]``; [] for analog runs and runs stored
-        before windows were kept). A window's digest is checked against its arrays, and
+        (arrays ``windows/<i>/...``, record ``stats["windows"]``; [] for analog runs). A window's
+        digest is checked against its arrays, or, for one kept as its configuration
+        (:meth:`with_compact_windows`), against the windows computed again from the run's inputs;
         ``simulate(..., variance=montecarlo.variance.StoredWindows(w))`` traces again with it."""
-        from .variance import stored_windows
+        from .variance import parse, stored_windows
 
-        return stored_windows(self.stats, self.arrays)
+        def rebuild(configuration: dict):
+            return parse(configuration).windows(self.medium, self.tallies, self.theta_i, self.geometry)
+
+        return stored_windows(self.stats, self.arrays, rebuild)
+
+    def with_compact_windows(self, variance) -> "Result":
+        """This run with its weight windows kept compactly, as the store of references keeps them
+        (:func:`montecarlo.variance.compact_windows`: a window that the run's technique ``variance``
+        computes again is kept as its configuration, a learnt one as float32); the tallies, the
+        inputs and :meth:`windows` are unchanged but for the float32 rounding of learnt windows."""
+        from .variance import compact_windows
+
+        stats, arrays = compact_windows(self.stats, self.arrays, variance, self.medium, self.tallies,
+                                        self.theta_i, self.geometry)
+        return replace(self, stats=stats, arrays=arrays)
 
     def batch_sums(self, tally: str = "total") -> tuple[np.ndarray, np.ndarray] | None:
         """(per-batch sums (batches, bins...), photons per batch) of the ``all`` view of ``tally``,
@@ -321,36 +337,14 @@ class Result:
     @classmethod
     def load(cls, path) -> "Result":
         """Read a stored run; ``ValueError`` if a file is missing, corrupt, or the manifest and arrays disagree."""
-        npz, js = _paths(path)
-        if not npz.exists():
-            raise ValueError(f"run file not found: {npz}")
-        try:
-            with np.load(npz, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-        except Exception as exc:  # zipfile.BadZipFile, OSError, ValueError, EOFError, ...
-            raise ValueError(f"{npz}: not a readable .npz run file ({type(exc).__name__}: {exc})") from None
-        if _MANIFEST_KEY not in arrays:
-            raise ValueError(f"{npz}: no manifest inside the .npz (not a montecarlo run file)")
-        try:
-            man = json.loads(arrays.pop(_MANIFEST_KEY).tobytes().decode())
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{npz}: the embedded manifest is corrupt ({exc})") from None
-        if js.exists():
-            try:
-                side = json.loads(js.read_text())
-            except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-                raise ValueError(f"{js}: the manifest is not valid JSON ({exc})") from None
-            if side != man:
-                raise ValueError(f"{js} does not match the manifest stored in {npz}: the two files are from different "
-                                 "runs or one was changed")
-        if man.get("format") != FORMAT:
-            raise ValueError(f"{npz}: format {man.get('format')!r}, expected {FORMAT!r}")
-        listed = man.get("arrays", {})
-        if set(listed) != set(arrays):
-            missing, extra = sorted(set(listed) - set(arrays)), sorted(set(arrays) - set(listed))
-            raise ValueError(f"{npz}: arrays do not match the manifest (missing {missing}, unlisted {extra})")
-        for k in mismatched_arrays(arrays, listed)[:1]:
-            raise ValueError(f"{npz}: array {k!r} does not match its checksum in the manifest")
+        man, arrays = read_run_files(path)
+        return cls.from_manifest(man, arrays, _paths(path)[0])
+
+    @classmethod
+    def from_manifest(cls, man: dict, arrays: dict, npz="run file", check_inputs_hash: bool = True) -> "Result":
+        """The run of a manifest and its arrays (:func:`read_run_files`); ``ValueError`` naming
+        ``npz`` when the manifest is incomplete or (``check_inputs_hash``) its inputs do not give its
+        ``inputs_hash``."""
         try:
             medium = Medium(**man["medium"])
             tallies = TallySpec.from_dict(man["tallies"])
@@ -361,7 +355,44 @@ class Result:
                       geometry=geometry_from_dict(man.get("geometry")))
         except (KeyError, TypeError) as exc:
             raise ValueError(f"{npz}: incomplete manifest ({exc})") from None
-        if inputs_hash(res.medium, res.theta_i, res.photons_requested, res.seed, res.tallies,
-                       res.options, res.geometry) != man.get("inputs_hash"):
+        if check_inputs_hash and inputs_hash(res.medium, res.theta_i, res.photons_requested, res.seed, res.tallies,
+                                             res.options, res.geometry) != man.get("inputs_hash"):
             raise ValueError(f"{npz}: the inputs recorded in the manifest do not match its inputs_hash")
         return res
+
+
+def read_run_files(path) -> tuple[dict, dict]:
+    """(manifest, arrays) of a run's ``.npz`` and ``.json``, checked as :meth:`Result.load` checks
+    them (readable, the two manifests equal, the format, every array listed and matching its
+    checksum); ``ValueError`` otherwise."""
+    npz, js = _paths(path)
+    if not npz.exists():
+        raise ValueError(f"run file not found: {npz}")
+    try:
+        with np.load(npz, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as exc:  # zipfile.BadZipFile, OSError, ValueError, EOFError, ...
+        raise ValueError(f"{npz}: not a readable .npz run file ({type(exc).__name__}: {exc})") from None
+    if _MANIFEST_KEY not in arrays:
+        raise ValueError(f"{npz}: no manifest inside the .npz (not a montecarlo run file)")
+    try:
+        man = json.loads(arrays.pop(_MANIFEST_KEY).tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{npz}: the embedded manifest is corrupt ({exc})") from None
+    if js.exists():
+        try:
+            side = json.loads(js.read_text())
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{js}: the manifest is not valid JSON ({exc})") from None
+        if side != man:
+            raise ValueError(f"{js} does not match the manifest stored in {npz}: the two files are from different "
+                             "runs or one was changed")
+    if man.get("format") != FORMAT:
+        raise ValueError(f"{npz}: format {man.get('format')!r}, expected {FORMAT!r}")
+    listed = man.get("arrays", {})
+    if set(listed) != set(arrays):
+        missing, extra = sorted(set(listed) - set(arrays)), sorted(set(arrays) - set(listed))
+        raise ValueError(f"{npz}: arrays do not match the manifest (missing {missing}, unlisted {extra})")
+    for k in mismatched_arrays(arrays, listed)[:1]:
+        raise ValueError(f"{npz}: array {k!r} does not match its checksum in the manifest")
+    return man, arrays

@@ -316,10 +316,6 @@ class DirectionHist:
 #: the plane-of-incidence tallies, in the order :meth:`TallySpec.plane_tally` takes the first
 PLANE_TALLIES = ("plane_nee", "plane_strip", "plane_sector")
 
-#: fields added after runs were stored, with the value those runs had: a manifest without the field
-#: means that value (``PlaneNEE.method``: every run before it was traced per bin)
-_LEGACY = {"plane_nee": {"method": "per-bin"}}
-
 _KINDS = {"map2d": Map2D, "radial": Radial, "plane_strip": PlaneStrip, "plane_sector": PlaneSector,
           "plane_nee": PlaneNEE, "direction": DirectionHist}
 
@@ -397,14 +393,11 @@ class TallySpec:
         return next((n for n in PLANE_TALLIES if getattr(self, n) is not None), None)
 
     def to_dict(self) -> dict:
-        """Plain JSON-able form; a field at its value of the manifests written before it existed is left
-        out (see ``_LEGACY``), so those manifests read back and hash as they were written."""
+        """Plain JSON-able form (every field of every active tally)."""
         out: dict = {"orders": self.orders}
         for name in self.active():
             d = asdict(getattr(self, name))
-            legacy = _LEGACY.get(name, {})
-            out[name] = {k: (list(v.values()) if isinstance(v, dict) else v) for k, v in d.items()
-                         if not (k in legacy and legacy[k] == v)}
+            out[name] = {k: (list(v.values()) if isinstance(v, dict) else v) for k, v in d.items()}
         return out
 
     @classmethod
@@ -412,7 +405,7 @@ class TallySpec:
         kw = {"orders": int(d.get("orders", 1))}
         for name, kind in _KINDS.items():
             if d.get(name) is not None:
-                kw[name] = kind(**{**_LEGACY.get(name, {}), **d[name]})
+                kw[name] = kind(**d[name])
         return cls(**kw)
 
     # ---- packing for the kernels ---------------------------------------------------------

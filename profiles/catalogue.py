@@ -34,7 +34,10 @@ __all__ = ["Scene", "scene", "scene_names", "scenes", "CATALOGUE", "regime_of", 
 GEOMETRIES = ("all", "halfspace", "slab")
 
 CATALOGUE = Path(__file__).with_name("scenes.toml")
-TALLY_NAMES = ("plane", "radial", "map", "total")
+#: what a scene's ``tallies`` may name: every reference keeps the plane-of-incidence profile and
+#: the total, and ``radial`` adds the radial profile (:meth:`Scene.tally_spec`); no other tally is
+#: read, so no other name is accepted
+TALLY_NAMES = ("plane", "radial", "total")
 PLANE_ESTIMATORS = ("nee", "strip")
 TARGET_KEYS = {"error", "fraction", "x_min", "x_max", "floor"}
 
@@ -202,7 +205,8 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
     tallies = tuple(d.get("tallies", ("plane", "total")))
     bad = set(tallies) - set(TALLY_NAMES)
     if bad:
-        raise ValueError(f"scene {name}: tallies must be among {TALLY_NAMES}; got {sorted(bad)}")
+        raise ValueError(f"scene {name}: tallies must be among {TALLY_NAMES} (a reference keeps no other); "
+                         f"got {sorted(bad)}")
     units = d.get("units", "mfp")
     if units not in ("mfp", "length"):
         raise ValueError(f"scene {name}: units must be 'mfp' or 'length'; got {units!r}")

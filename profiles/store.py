@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from montecarlo import Result, simulate, variance as _variance
-from montecarlo.precision import flags_allowed, relative_error
+from montecarlo.precision import flags_allowed
 
 from .catalogue import Scene, scene, scene_names
 
@@ -89,23 +89,13 @@ class Reference:
         return self.result.total()[1]
 
     def target_record(self) -> dict | None:
-        """The run's record against its target (``stats["target"]``), judged against the scene's
-        target as it is now; None for a fixed photon budget.
-
-        A run traced before totals were part of the target (its recorded target has no
-        ``total_error``) is judged on its stored total: ``total_error`` is the scene's,
-        ``total_reached`` the stored total's relative standard error, and ``met`` holds only when
-        both the bins (as recorded) and the total meet it. ``below`` names what is not met."""
+        """The run's record against its target (``stats["target"]``; the store holds the run's
+        target inputs equal to the scene's), with ``below``: what is not met (the bins, the total,
+        the flags); None for a fixed photon budget."""
         tg = self.result.stats.get("target")
         if not tg:
             return None
         tg = dict(tg)
-        want = self.scene.total_error
-        if "total_error" not in (self.result.options.get("target") or {}) and want is not None:
-            bins_met = bool(tg["met"])
-            tg["total_error"] = want
-            tg["total_reached"] = relative_error(self.total, self.total_stderr)
-            tg["met"] = bins_met and tg["total_reached"] <= want
         below = []
         reached, err = tg.get("error_reached"), tg["error"]
         if reached is None or reached > err:
@@ -121,22 +111,12 @@ class Reference:
         return tg
 
 
-def _comparable_target(want: dict | None, have: dict | None) -> dict | None:
-    """The scene's target inputs as a stored run's are compared with them: a run recorded before
-    totals were part of the target (no ``total_error``) is compared without it, so that a total
-    target added to the catalogue judges it (:meth:`Reference.target_record`) instead of making it
-    stale and tracing it again."""
-    if want is None or have is None or "total_error" in have:
-        return want
-    return {k: v for k, v in want.items() if k != "total_error"}
-
-
 def _variance_matches(sc: Scene, res: Result) -> bool:
     """Whether the stored run's variance record is the one the scene's run makes now
     (:func:`montecarlo.variance.record_matches`: its windows compared by value with the run's
     stored first-round window, so that a reference stays current on a machine whose ``exp``
     differs in the last bit)."""
-    rec = _variance.recorded(res.options)
+    rec = res.options.get("variance")
     window = None if rec is None else _variance.first_stored_window(res.stats, res.arrays, rec.get("windows"))
     return _variance.record_matches(sc.variance, sc.medium, sc.tally_spec(), sc.theta_i, rec, window, sc.geometry)
 
@@ -145,7 +125,7 @@ def _check_matches(sc: Scene, res: Result, path: Path) -> None:
     target = sc.target()
     want = {"medium": sc.medium.as_dict(), "theta_i": sc.theta_i, "seed": sc.seed, "geometry": sc.geometry.to_dict(),
             "tallies": sc.tally_spec().to_dict(), "batches": sc.batches,
-            "target": _comparable_target(None if target is None else target.inputs(), res.options.get("target")),
+            "target": None if target is None else target.inputs(),
             "variance": True}
     have = {"medium": res.medium.as_dict(), "theta_i": res.theta_i, "seed": res.seed,
             "geometry": res.geometry.to_dict(), "tallies": res.tallies.to_dict(), "batches": res.options.get("batches"),
@@ -219,7 +199,7 @@ def regenerate(names: list[str] | None = None, data_dir: Path | str = DATA_DIR, 
         if res.partial:
             log(f"[{i}/{len(names)}] {name}: interrupted; nothing stored for it")
             raise KeyboardInterrupt
-        res.save(path)
+        res.with_compact_windows(sc.variance).save(path)
         t, e = res.total()
         log(f"[{i}/{len(names)}] {name}: Rd = {t:.5f} ± {e:.5f}, {res.photons:,d} photons, "
             f"{time.perf_counter() - t0:.1f} s" + (f"; {res.target_line().strip()}" if sc.target() else ""))

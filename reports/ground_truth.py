@@ -21,7 +21,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from montecarlo import variance  # noqa: E402
 
 from .common import Figure, save_figure  # noqa: E402
 
@@ -38,7 +37,7 @@ _SHORT = {"splitting": "split"}  # the estimator column's names of techniques
 def _estimator(ref) -> str:
     t = ref.result.tallies
     est = f"nee/{t.plane_nee.method}" if t.plane_nee is not None else "strip"
-    rec = variance.recorded(ref.result.options)
+    rec = ref.result.options.get("variance")
     return est + ("" if rec is None else "+" + _SHORT.get(rec["method"], rec["method"]))
 
 

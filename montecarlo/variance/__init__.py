@@ -84,7 +84,7 @@ from .windows import WeightWindows, WindowGenerator, off_vector
 
 __all__ = ["TECHNIQUES", "Splitting", "AdjointWindows", "DwivediWalk", "PilotWindows", "StoredWindows", "WeightWindows",
            "WindowGenerator", "configuration", "record", "prepare", "setup", "serves", "shapes", "window_arrays", "window_stats",
-           "stored_windows", "first_stored_window", "record_matches", "recorded", "parse", "kernel_modules", "mesh_types", "names", "off_vector"]
+           "stored_windows", "first_stored_window", "record_matches", "compact_windows", "parse", "kernel_modules", "mesh_types", "names", "off_vector"]
 
 #: the techniques by name: name -> module (its ``TECHNIQUE`` is the configuration class)
 TECHNIQUES = {"splitting": splitting, "adjoint": adjoint, "dwivedi": dwivedi, "pilot": pilot, "stored": stored}
@@ -168,7 +168,8 @@ def record_matches(variance, medium, tallies, theta_i: float, stored: dict | Non
     argument records now (:func:`record`), judged without the windows' digest where the run's
     first-round window is at hand (``stored_window``, :func:`first_stored_window`): its name and
     resolved parameters equal, and its windows :meth:`~WeightWindows.close_to` the ones computed
-    now. The digest hashes every bit of the bounds, and the bounds' last bits depend on the
+    now (or, for a window the run file rebuilds from its configuration, matching its
+    :meth:`~WeightWindows.fingerprint`). The digest hashes every bit of the bounds, and the bounds' last bits depend on the
     machine's ``exp`` (another libm, numpy's AVX-512 loops): a digest compared across machines
     would make every stored reference stale on some of them. Without ``stored_window``, the
     digests are compared."""
@@ -183,6 +184,8 @@ def record_matches(variance, medium, tallies, theta_i: float, stored: dict | Non
     ww = cfg.windows(medium, tallies, theta_i, geometry)
     if ww is None or "windows" not in stored:
         return ww is None and "windows" not in stored
+    if isinstance(stored_window, dict):
+        return ww.matches(stored_window)
     if stored_window is not None:
         return ww.close_to(stored_window)
     return ww.digest() == stored["windows"]
@@ -197,25 +200,16 @@ def _same_parameters(now: dict, stored: dict, rtol: float = 1e-9) -> bool:
 
 def first_stored_window(stats: dict, arrays: dict, digest: str | None):
     """The window a stored run's first round ran with, when the run file keeps it under the
-    recorded ``digest`` (else None). Its arrays are not hashed again here (:func:`stored_windows`
+    recorded ``digest`` (else None): a :class:`WeightWindows`, or the window's
+    :meth:`~WeightWindows.fingerprint` where the file rebuilds it from its configuration
+    (:func:`compact_windows`). Its arrays are not hashed again here (:func:`stored_windows`
     does that): this is the cheap read of the staleness check, :func:`record_matches`."""
     recs = stats.get("windows") or []
     if digest is None or not recs or recs[0].get("digest") != digest or 0 not in recs[0].get("rounds", ()):
         return None
+    if "configuration" in recs[0]:
+        return recs[0]["fingerprint"]
     return _window_from_arrays(recs[0], arrays, 0)
-
-
-def recorded(options: dict) -> dict | None:
-    """The variance record of a run's ``options``. Runs stored before this package recorded
-    lateral splitting as ``options["splitting"]`` (its resolved parameters, or None); that entry
-    reads as the record a run with :class:`Splitting` of the same parameters makes now, so
-    stored references stay comparable without tracing them again."""
-    if "variance" in options:
-        return options["variance"]
-    old = options.get("splitting")
-    if old is None:
-        return None
-    return _record(Splitting.name, dict(old), splitting.lateral_windows(**old))
 
 
 def kernel_modules() -> list:
@@ -288,21 +282,80 @@ def window_stats(used: list) -> list:
 
 
 def _window_from_arrays(rec: dict, arrays: dict, i: int) -> WeightWindows:
-    """Window ``i`` of a run file from its record in ``stats["windows"]`` and its arrays."""
-    d = {k: v for k, v in rec.items() if k not in ("rounds", "digest", "upper_bound_ratio")}
+    """Window ``i`` of a run file from its record in ``stats["windows"]`` and its arrays (float64,
+    or float32 in a compact file: :func:`compact_windows`)."""
+    d = {k: v for k, v in rec.items() if k not in _RECORD_ONLY}
     d["lower_bounds"] = lower = np.asarray(arrays[f"windows/{i}/lower_bounds"], dtype=np.float64)
     ratio = rec.get("upper_bound_ratio")
-    d["upper_bounds"] = arrays[f"windows/{i}/upper_bounds"] if ratio is None else lower * ratio
+    d["upper_bounds"] = np.asarray(arrays[f"windows/{i}/upper_bounds"], dtype=np.float64) if ratio is None \
+        else lower * ratio
     return WeightWindows.from_dict(d, mesh_types())
 
 
-def stored_windows(stats: dict, arrays: dict) -> list:
+#: the keys of a window's record that are not :meth:`WeightWindows.to_dict`'s
+_RECORD_ONLY = ("rounds", "digest", "upper_bound_ratio", "bounds", "stored_digest", "configuration", "fingerprint")
+
+
+def stored_windows(stats: dict, arrays: dict, rebuild=None) -> list:
     """[(rounds, WeightWindows)] of a stored run (inverse of :func:`window_arrays` and
-    :func:`window_stats`); ``ValueError`` when a window's arrays do not give its digest."""
+    :func:`window_stats`, and of :func:`compact_windows`). A window kept as its configuration is
+    computed again by ``rebuild(configuration)`` (the run's medium, tallies, angle and geometry:
+    ``Result.windows``) and must match its recorded digest or, on a machine whose ``exp`` differs
+    in the last bits, its fingerprint; a window kept as arrays must give its digest (for float32
+    bounds, the digest of the bounds as stored). ``ValueError`` otherwise."""
     out = []
     for i, rec in enumerate(stats.get("windows", [])):
-        ww = _window_from_arrays(rec, arrays, i)
-        if ww.digest() != rec["digest"]:
-            raise ValueError(f"stored windows {i}: the arrays do not match the recorded digest {rec['digest']}")
+        if "configuration" in rec:
+            if rebuild is None:
+                raise ValueError(f"stored windows {i} are kept as their configuration; the run's inputs rebuild them")
+            ww = rebuild(rec["configuration"])
+            if ww is None or not (ww.digest() == rec["digest"] or ww.matches(rec["fingerprint"])):
+                raise ValueError(f"stored windows {i}: the configuration {rec['configuration']} no longer gives "
+                                 f"the windows of digest {rec['digest']}")
+        else:
+            ww = _window_from_arrays(rec, arrays, i)
+            if ww.digest() != rec.get("stored_digest", rec["digest"]):
+                raise ValueError(f"stored windows {i}: the arrays do not match the recorded digest "
+                                 f"{rec.get('stored_digest', rec['digest'])}")
         out.append((list(rec["rounds"]), ww))
     return out
+
+
+def compact_windows(stats: dict, arrays: dict, variance, medium, tallies, theta_i: float = 0.0,
+                    geometry=None) -> tuple[dict, dict]:
+    """(stats, arrays) of a run file whose windows take little room, for a store of references
+    (``profiles/data``). A window that the run's technique ``variance`` computes again, bit for
+    bit on this machine, from the run's inputs (the first round's windows of every technique but
+    :class:`StoredWindows`) keeps no arrays: its record gains the technique's ``configuration``
+    and a :meth:`~WeightWindows.fingerprint`. A window learnt from pilot rounds keeps its bounds
+    as float32 (``bounds``), with the digest of those bounds (``stored_digest``) beside the
+    digest of the ones the run used: tracing again with it (:class:`StoredWindows`) changes the
+    run's variance by the rounding, never its expectation. The inputs are not changed."""
+    stats, arrays = dict(stats), dict(arrays)
+    cfg = configuration(variance)
+    prior = None
+    if cfg is not None and cfg.name != StoredWindows.name:
+        prior = cfg.windows(medium, tallies, theta_i, geometry)
+    recs = []
+    for i, rec in enumerate(stats.get("windows") or []):
+        rec = dict(rec)
+        if "configuration" in rec or "bounds" in rec:  # already compact
+            recs.append(rec)
+            continue
+        ww = _window_from_arrays(rec, arrays, i)
+        arrays.pop(f"windows/{i}/lower_bounds")
+        arrays.pop(f"windows/{i}/upper_bounds", None)
+        if prior is not None and prior.digest() == rec["digest"]:
+            rec["configuration"] = {"method": cfg.name, **cfg.to_dict()}
+            rec["fingerprint"] = ww.fingerprint()
+        else:
+            lower = ww.lower_bounds.astype(np.float32)
+            arrays[f"windows/{i}/lower_bounds"] = lower
+            if rec.get("upper_bound_ratio") is None:
+                arrays[f"windows/{i}/upper_bounds"] = ww.upper_bounds.astype(np.float32)
+            rec["bounds"] = "float32"
+            rec["stored_digest"] = _window_from_arrays(rec, arrays, i).digest()
+        recs.append(rec)
+    if recs:
+        stats["windows"] = recs
+    return stats, arrays

@@ -80,6 +80,11 @@ CHECKPOINT = 1.0
 MESH_KINDS = {"lateral_levels": 1, "depth_lateral": 2}
 
 
+#: cells whose bounds a window's fingerprint keeps (:meth:`WeightWindows.fingerprint`)
+FINGERPRINT_SAMPLES = 16
+#: how far a fingerprint's sums of log bounds may lie from the ones computed again
+FINGERPRINT_LOG_ATOL = 1e-8
+
 #: mesh classes by kind, as the technique modules register them (:func:`register_mesh`)
 MESH_TYPES: dict = {}
 
@@ -311,6 +316,37 @@ class WeightWindows:
                 and values_close(self.checkpoint_step, other.checkpoint_step, rtol))
         return bool(same and np.allclose(self.lower_bounds, other.lower_bounds, rtol=rtol, atol=0.0)
                     and np.allclose(self.upper_bounds, other.upper_bounds, rtol=rtol, atol=0.0))
+
+    def fingerprint(self, samples: int = FINGERPRINT_SAMPLES) -> dict:
+        """A small JSON-safe likeness of these windows, for a store that rebuilds them from their
+        technique's configuration instead of keeping the bounds: everything :meth:`to_dict` holds
+        but the bounds, the bounds of ``samples`` cells spread evenly over the mesh, and the sum of
+        the logarithms of each bound array, which a relative change ε in any one cell moves by ε.
+        :meth:`matches` compares windows computed again with it as :meth:`close_to` compares whole
+        windows."""
+        d = self.to_dict()
+        del d["lower_bounds"], d["upper_bounds"]
+        cells = np.unique(np.linspace(0, self.mesh.n_cells - 1, samples).round().astype(np.int64))
+        return {**d, "cells": [int(c) for c in cells],
+                "lower": [float(v) for v in self.lower_bounds[cells]], "upper": [float(v) for v in self.upper_bounds[cells]],
+                "lower_log_sum": float(np.sum(np.log(self.lower_bounds))),
+                "upper_log_sum": float(np.sum(np.log(self.upper_bounds)))}
+
+    def matches(self, fingerprint: dict, rtol: float = 1e-9) -> bool:
+        """Whether these windows are the ones ``fingerprint`` (:meth:`fingerprint`) was taken of, but
+        for floating-point rounding: the sampled bounds within ``rtol`` (as in :meth:`close_to`),
+        the log sums within :data:`FINGERPRINT_LOG_ATOL` (a bound's last bit moves its logarithm
+        by 2e-16; a change of 1e-8 in any one bound is seen)."""
+        mine = self.fingerprint(len(fingerprint.get("cells", ())))
+        if mine.keys() != fingerprint.keys() or mine["cells"] != fingerprint["cells"]:
+            return False
+        exact = [k for k in mine if k not in ("checkpoint_step", "lower", "upper", "lower_log_sum", "upper_log_sum")]
+        return bool(all(mine[k] == fingerprint[k] for k in exact)
+                    and values_close(mine.get("checkpoint_step"), fingerprint.get("checkpoint_step"), rtol)
+                    and all(abs(mine[k] - fingerprint[k]) <= FINGERPRINT_LOG_ATOL
+                            for k in ("lower_log_sum", "upper_log_sum"))
+                    and np.allclose(mine["lower"], fingerprint["lower"], rtol=rtol, atol=0.0)
+                    and np.allclose(mine["upper"], fingerprint["upper"], rtol=rtol, atol=0.0))
 
     def digest(self) -> str:
         """First 16 hex digits of the SHA-256 of the canonical JSON of :meth:`to_dict`."""

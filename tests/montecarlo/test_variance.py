@@ -113,17 +113,6 @@ def test_registry_arguments_and_records():
     assert np.array_equal(wp, cfg.windows(M, SPEC).vector())
 
 
-def test_runs_stored_before_the_package_read_as_the_same_record():
-    """An old run's ``options["splitting"]`` (resolved parameters) reads as the record a run with
-    the same Splitting makes now; a changed parameter does not."""
-    params = Splitting().resolve(M, SPEC)
-    assert variance.recorded({"splitting": params}) == variance.record("splitting", M, SPEC)
-    assert variance.recorded({"splitting": None}) is None
-    assert variance.recorded({"splitting": {**params, "kappa": 0.5}}) != variance.record("splitting", M, SPEC)
-    res = simulate(M, 0.0, 3200, 1, tallies=SPEC, progress=False, batches=32, variance="splitting")
-    assert variance.recorded(res.options) == res.options["variance"] == variance.record("splitting", M, SPEC)
-
-
 def test_a_run_records_its_technique_and_a_changed_window_changes_the_inputs_hash():
     from montecarlo.result import inputs_hash
 

@@ -68,7 +68,7 @@ def test_every_stored_reference_still_matches_its_scene():
         assert ref.plane_tally == ("plane_nee" if sc.plane_estimator == "nee" else "plane_strip")
         if sc.plane_estimator == "nee":
             assert ref.result.tallies.plane_nee.method == sc.nee_method
-        assert (variance.recorded(ref.result.options) is not None) == (sc.variance is not None)
+        assert (ref.result.options.get("variance") is not None) == (sc.variance is not None)
         tg = ref.result.stats["target"]
         assert tg["error"] == sc.target().error and tg["stopped_by"] in ("target", "time_limit")
         assert tg["met"] or tg["stopped_by"] == "time_limit"
@@ -177,30 +177,19 @@ def _refused(cat, key: str, bads) -> None:
         with pytest.raises(ValueError, match=f"scene tiny-t: target {key}"):
             profiles.scenes()
 
-def test_a_total_target_judges_older_references_instead_of_tracing_them_again(tmp_path, monkeypatch):
-    """A reference traced before totals were part of the target (its recorded target has no
-    ``total_error``) still matches when the catalogue adds one: it is not traced again, and its
-    stored total is judged against it (met at 50%, below target in its total at 1e-5). A run
-    traced with a total target records it, and a changed total target makes it stale."""
+def test_a_total_target_is_part_of_the_reference_it_judges(tmp_path, monkeypatch):
+    """A total target added to the catalogue makes a reference traced without one stale (there
+    is no reading of older targets: the store was migrated once, profiles.migrate); a run traced
+    with it records it and meets it, and a changed total target makes it stale again."""
     cat, data = _catalogue(tmp_path, monkeypatch, TARGETED)
-    logs = []
     try:
         profiles.regenerate(data_dir=data, progress=False, log=lambda s: None)
-        old = profiles.load("tiny-t", data)
-        assert "total_error" not in old.result.options["target"] and old.target_record()["met"]
-        rel = old.total_stderr / old.total
-        for total_error, met in ((0.5, True), (1e-5, False)):
-            cat.write_text(TARGETED.replace("[scene.tiny-t]", f"total_error = {total_error}\n\n[scene.tiny-t]"))
-            scenes_mod._load.cache_clear()
-            assert profiles.scene("tiny-t").target().total_error == total_error
-            assert profiles.regenerate(data_dir=data, progress=False, log=logs.append) == []  # kept, not traced
-            tg = profiles.load("tiny-t", data).target_record()
-            assert tg["total_error"] == total_error and tg["total_reached"] == pytest.approx(rel, rel=1e-12)
-            assert tg["met"] is met and tg["below"] == ([] if met else ["total"])
-        assert all("up to date, kept" in line for line in logs)
+        assert "total_error" not in profiles.load("tiny-t", data).result.options["target"]
         cat.write_text(TARGETED.replace("[scene.tiny-t]", "total_error = 0.05\n\n[scene.tiny-t]"))
         scenes_mod._load.cache_clear()
-        profiles.regenerate(data_dir=data, progress=False, log=lambda s: None, force=True)
+        with pytest.raises(ValueError, match="does not match scene 'tiny-t'.*target"):
+            profiles.load("tiny-t", data)
+        profiles.regenerate(data_dir=data, progress=False, log=lambda s: None)
         new = profiles.load("tiny-t", data)
         assert new.result.options["target"]["total_error"] == 0.05 and new.target_record()["met"]
         assert new.total_stderr / new.total <= 0.05
@@ -331,3 +320,16 @@ def test_model_curve_is_the_bin_average(tiny):
     ys = np.linspace(-w / 2, w / 2, 101)[:-1] + w / 200
     brute = model.rd(sc.medium, xs[:, None], ys[None, :], sc.theta_i).mean()
     assert curve[k] == pytest.approx(brute, rel=1e-4)
+
+
+@pytest.mark.parametrize("key, value, named", [("tallies", '["plane", "map"]', "'map'"),
+                                               ("tallys", '["plane"]', "'tallys'")])
+def test_a_catalogue_key_that_nothing_reads_is_refused_naming_it(tmp_path, monkeypatch, key, value, named):
+    """A tally that no reference keeps (``map``: the catalogue once took it and ignored it) and an
+    unknown key are refused when the catalogue loads, each named."""
+    cat, _ = _catalogue(tmp_path, monkeypatch, TARGETED.replace('variance = "splitting"', f"{key} = {value}"))
+    try:
+        with pytest.raises(ValueError, match=f"scene tiny-t: .*{named}"):
+            profiles.scenes()
+    finally:
+        scenes_mod._load.cache_clear()
