@@ -71,6 +71,10 @@ D_NAMES = ("escaped", "absorbed", "cut_off", "specular", "roulette", "scattering
            "unscattered_reflected")
 D_SIZE = 14
 
+# the reflections at a face of a flight since its last vertex (a track's ``legs``): none, one at
+# the bottom face, one at the top face, any other (two or more)
+LEGS_OTHER, LEGS_DIRECT, LEGS_BOTTOM, LEGS_TOP = 0, 1, 2, 3
+
 def launch_parameters(medium, theta_i: float, *, absorption: str, boundary: str, w_min: float,
                       roulette_survival: float, max_events: int) -> np.ndarray:
     """Pack the medium, the refracted beam and the estimator choices into the kernel's float vector."""
@@ -157,7 +161,7 @@ def roulette_step(w, inv_m, m, rng):
 
 
 @njit(cache=True, inline="always")
-def push_copy(stack, sp, x, y, z, ux, uy, uz, w, n, direct):
+def push_copy(stack, sp, x, y, z, ux, uy, uz, w, n, legs):
     """Put a copy on the stack of waiting tracks; returns the new depth."""
     stack[sp, 0] = x
     stack[sp, 1] = y
@@ -167,15 +171,15 @@ def push_copy(stack, sp, x, y, z, ux, uy, uz, w, n, direct):
     stack[sp, 5] = uz
     stack[sp, 6] = w
     stack[sp, 7] = n
-    stack[sp, 8] = 1.0 if direct else 0.0
+    stack[sp, 8] = legs
     return sp + 1
 
 
 @njit(cache=True, inline="always")
 def pop_copy(stack, sp):
-    """The copy at depth ``sp`` of the stack: (x, y, z, ux, uy, uz, w, n, direct)."""
+    """The copy at depth ``sp`` of the stack: (x, y, z, ux, uy, uz, w, n, legs)."""
     return (stack[sp, 0], stack[sp, 1], stack[sp, 2], stack[sp, 3], stack[sp, 4], stack[sp, 5], stack[sp, 6],
-            np.int64(stack[sp, 7]), stack[sp, 8] != 0.0)
+            np.int64(stack[sp, 7]), np.int64(stack[sp, 8]))
 
 
 @njit(cache=True, inline="always")
@@ -250,8 +254,15 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     unscattered beam (``unscattered_transmitted`` through the bottom face of a slab,
     ``unscattered_reflected`` through the top after a reflection at the bottom), never a bin of a
     tally. A next-event tally estimates the exits of each vertex's flight at its first crossing
-    of a face (on every face it is kept on); an exit after a reflection at a face since the last
-    vertex (``direct`` False; impossible in a half-space) is scored into it as it happens.
+    of a face (on every face it is kept on) and, on a slab with the mixture estimator, the exits
+    of the flight that reflects once at the other face first (the vertex's image in that face,
+    times its Fresnel reflectance; :func:`~montecarlo.tallies.nee_point`'s ``reflect_ratio``).
+    An exit that no estimate covers is scored into it as it happens: one after two or more
+    reflections since the last vertex, or after one at the face it leaves by (``legs``:
+    :data:`LEGS_DIRECT`, :data:`LEGS_BOTTOM`, :data:`LEGS_TOP`, :data:`LEGS_OTHER`). Without the
+    reflected estimate, the single order of a thin slab at η = 1.3 read 10% low two mean free paths
+    from the beam with error bars of 2%, unflagged, in one run of two: its part that reflects at
+    the bottom came as rare analog exits of high weight.
 
     Weight windows (on when the window vector ``wp`` has a mesh kind,
     :mod:`montecarlo.variance.windows`): at each collision (after absorption and next-event
@@ -302,6 +313,8 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     off_bottom = int(tg[nee_bottom + TE_OFFSET]) if nee_bottom >= 0 else 0
     mix_top = nee_top >= 0 and tg[nee_top + TE_P + NEE_METHOD] == NEE_MIXTURE
     mix_bottom = nee_bottom >= 0 and tg[nee_bottom + TE_P + NEE_METHOD] == NEE_MIXTURE
+    refl_top = mix_top and gs[G_KIND] == SLAB  # the estimate through one reflection at the other face
+    refl_bottom = mix_bottom
     windows = wp[V_KIND] != 0.0
     guided = wp[V_GUIDE] != 0.0
     n_cells = int(wp[V_CELLS])
@@ -345,7 +358,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
         fam_score = 0.0
         checkpoint = False
         rest = 0.0
-        direct = True  # no reflection at a face since the last vertex
+        legs = LEGS_DIRECT  # the reflections at a face since the last vertex
         while True:  # one track (the photon, then each waiting copy)
             tracks += 1
             family += 1
@@ -391,13 +404,18 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                             if face != TOP:
                                 transmitted += e
                             u, v = surface_coordinates(face, x, y, z)
-                            score_exit(face, u, v, ux, uy, uz, e, min(n, k_cls + 1) - 1, eta_face, direct, tg, buf)
+                            covered = legs == LEGS_DIRECT or (legs == LEGS_BOTTOM and face == TOP and refl_top) \
+                                or (legs == LEGS_TOP and face != TOP and refl_bottom)
+                            score_exit(face, u, v, ux, uy, uz, e, min(n, k_cls + 1) - 1, eta_face, covered, tg, buf)
                         if imp_on:
                             fam_score += e * exit_importance(face, x, y, wp)
                     if w == 0.0:
                         break
                     uz = -uz  # a plane face reflects the normal component
-                    direct = False
+                    if legs == LEGS_DIRECT:
+                        legs = LEGS_TOP if face == TOP else LEGS_BOTTOM
+                    else:
+                        legs = LEGS_OTHER
                     if at_reflections:  # split a heavy photon, as at a checkpoint; the copies leave reflected
                         cell = collision_window(x, y, z, ux, uy, uz, wp)
                         room = stack_size - sp + 1
@@ -405,7 +423,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                             room = min(room, max_tracks - family - sp + 1)
                         ncopy, w, _ = apply_window(w, 0.0, ww[cell, 1], ww[cell, 2], ww_max_split, room, rng)
                         for _c in range(ncopy - 1):
-                            sp = push_copy(stack, sp, x, y, z, ux, uy, uz, w, n, direct)
+                            sp = push_copy(stack, sp, x, y, z, ux, uy, uz, w, n, legs)
                 else:
                     x += s * ux
                     y += s * uy
@@ -423,23 +441,33 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                             break
                         n += 1
                         scatterings += 1
-                        direct = True
+                        legs = LEGS_DIRECT
                         # ---- score the vertex: next-event estimates on the faces that keep them
                         if nee_top >= 0:
                             cls = min(n, k_cls + 1) - 1
                             if mix_top:
-                                k, val = nee_point(x, y, z, ux, uy, uz, sigma_t, g, eta, geo_top, rng_t)
+                                k, val = nee_point(x, y, z, ux, uy, uz, sigma_t, g, eta, geo_top, rng_t, 0.0)
                                 if k >= 0:
                                     buf[off_top + cls * geo_top[2] + k] += w * val
+                                if refl_top:  # the vertex's image in the bottom face
+                                    k, val = nee_point(x, y, -2.0 * thickness - z, ux, uy, -uz, sigma_t, g, eta,
+                                                       geo_top, rng_t, eta_out_below)
+                                    if k >= 0:
+                                        buf[off_top + cls * geo_top[2] + k] += w * val
                             else:
                                 nee_per_bin(x, y, z, ux, uy, uz, w, cls, sigma_t, g, eta, tg, nee_top, buf, rng_t)
                         if nee_bottom >= 0:  # the vertex mirrored so that the bottom face is z = 0
                             cls = min(n, k_cls + 1) - 1
                             if mix_bottom:
                                 k, val = nee_point(x, y, -(z + thickness), ux, uy, -uz, sigma_t, g, eta_below,
-                                                   geo_bottom, rng_t)
+                                                   geo_bottom, rng_t, 0.0)
                                 if k >= 0:
                                     buf[off_bottom + cls * geo_bottom[2] + k] += w * val
+                                if refl_bottom:  # the vertex's image in the top face
+                                    k, val = nee_point(x, y, z - thickness, ux, uy, uz, sigma_t, g, eta_below,
+                                                       geo_bottom, rng_t, eta_out)
+                                    if k >= 0:
+                                        buf[off_bottom + cls * geo_bottom[2] + k] += w * val
                             else:
                                 nee_per_bin(x, y, -(z + thickness), ux, uy, -uz, w, cls, sigma_t, g, eta_below, tg,
                                             nee_bottom, buf, rng_t)
@@ -476,7 +504,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                             else:
                                 cx, cy, cz = spin(ux, uy, uz, g, rng)
                                 f = 1.0
-                            sp = push_copy(stack, sp, x, y, z, cx, cy, cz, w * f, n, direct)
+                            sp = push_copy(stack, sp, x, y, z, cx, cy, cz, w * f, n, legs)
                     # ---- spin (hook "scatter": a guided direction and its weight factor)
                     if checkpoint:
                         pass
@@ -506,7 +534,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
             sp -= 1
             if imp_on:
                 n_vis = close_visits(visits, n_vis, sp, fam_score, imp)
-            x, y, z, ux, uy, uz, w, n, direct = pop_copy(stack, sp)
+            x, y, z, ux, uy, uz, w, n, legs = pop_copy(stack, sp)
             checkpoint = False  # a copy draws its own free path
 
     diag[D_ESCAPED] += escaped

@@ -602,22 +602,22 @@ def _exit_bin(kind, tg, b, x, y, ux, uy, uz, eta):
 
 
 @njit(cache=True)
-def score_exit(face, x, y, ux, uy, uz, w, cls, eta, direct, tg, buf):
+def score_exit(face, x, y, ux, uy, uz, w, cls, eta, covered, tg, buf):
     """Score weight ``w`` leaving ``face`` at its surface coordinates (x, y), inside direction
     (ux, uy, uz), order class ``cls``, across relative index ``eta`` (n_medium / n_outside), into
     every tally entry of that face in the flat buffer ``buf``.
 
     Raw sums of weight; :mod:`montecarlo.simulate` divides by photons and bin area. A next-event
-    tally (already a density) takes only the exits its estimates do not cover, those of a flight
-    that reflected at a face since its last scattering (``direct`` False), as weight per unit
-    area: the estimate at a vertex is that of the flight's first crossing of a face.
+    tally (already a density) takes only the exits its estimates do not cover (``covered``
+    False: the kernel knows the reflections since the flight's last vertex), as weight per unit
+    area.
     """
     for e in range(int(tg[TG_NENTRIES])):
         b = TG_HEADER + TE_SIZE * e
         if int(tg[b + TE_FACE]) != face:
             continue
         kind = int(tg[b + TE_KIND])
-        if kind == K_NEE and direct:
+        if kind == K_NEE and covered:
             continue
         i = _exit_bin(kind, tg, b, x, y, ux, uy, uz, eta)
         if i >= 0:
@@ -775,10 +775,13 @@ def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, b, buf, rng
 
 
 @njit(cache=True, inline="always")
-def nee_point(vx, vy, vz, ux, uy, uz, sigma_t, g, eta, geo, rng):
+def nee_point(vx, vy, vz, ux, uy, uz, sigma_t, g, eta, geo, rng, reflect_ratio):
     """Next-event estimate, method ``"mixture"``: one surface point Q for the vertex at (vx, vy, vz).
 
-    ``geo`` is :func:`nee_geometry`. Returns the bin k of Q (-1: nothing to score) and the score per
+    ``geo`` is :func:`nee_geometry`. With ``reflect_ratio`` (n_outside / n_medium of another face
+    parallel to the scored one; 0: none) the vertex is that vertex's image in the other face, and
+    the direction its mirror image: the estimate is then that of the flight that reflects there
+    first, times the Fresnel reflectance at the same cosine (1 under total internal reflection). Returns the bin k of Q (-1: nothing to score) and the score per
     unit photon weight. It takes and returns no arrays but the stream: a numba function that is
     handed an array counts references to it on every call, which here would cost as much as the
     estimate itself.
@@ -856,6 +859,8 @@ def nee_point(vx, vy, vz, ux, uy, uz, sigma_t, g, eta, geo, rng):
     val = p * math.exp(-sigma_t * r) / (f_h + f_s + c_p * p)
     if eta != 1.0:
         val *= 1.0 - fresnel_unpolarized(mu, 1.0 / eta)
+    if reflect_ratio != 0.0:
+        val *= fresnel_unpolarized(mu, reflect_ratio)
     return int(k), inv_q * val / (dx * 2.0 * hw)
 
 

@@ -114,16 +114,14 @@ def test_mixture_roulette_and_cone_change_only_the_variance(batch_sums, independ
     _agree(a, b, 20, independent)
 
 
-def test_manifest_without_method_reads_as_per_bin():
-    """Runs stored before ``method`` existed were traced per bin; their manifests read and write back
-    unchanged (so their inputs hash still matches), and the new default writes its method."""
-    old = {"orders": 1, "plane_nee": {"x": [-1.0, 1.0, 4], "width": 0.5, "reach": 3.0}}
-    spec = TallySpec.from_dict(old)
-    assert spec.plane_nee.method == "per-bin"
-    assert spec.to_dict() == old
-    new = TallySpec(plane_nee=PlaneNEE((-1.0, 1.0, 4)))
-    assert new.plane_nee.method == "mixture" and new.to_dict()["plane_nee"]["method"] == "mixture"
-    assert TallySpec.from_dict(new.to_dict()) == new
+def test_every_method_is_written_out_and_reads_back():
+    """A manifest writes every next-event tally's method (the store holds no manifest without it:
+    profiles.migrate wrote the per-bin runs' out), and reads back the same tally."""
+    for method in ("per-bin", "mixture"):
+        spec = TallySpec(plane_nee=PlaneNEE((-1.0, 1.0, 4), method=method))
+        assert spec.to_dict()["plane_nee"]["method"] == method
+        assert TallySpec.from_dict(spec.to_dict()) == spec
+    assert TallySpec(plane_nee=PlaneNEE((-1.0, 1.0, 4))).plane_nee.method == "mixture"
     with pytest.raises(ValueError, match="nee method"):
         PlaneNEE((-1.0, 1.0, 4), method="bins")
 
@@ -134,7 +132,7 @@ def _vertex_scores(v, u, sigma_t, g, eta, geo, n_bins, n, rng):
     s1 = np.zeros(n_bins)
     s2 = np.zeros(n_bins)
     for _ in range(n):
-        k, val = nee_point(v[0], v[1], v[2], u[0], u[1], u[2], sigma_t, g, eta, geo, rng)
+        k, val = nee_point(v[0], v[1], v[2], u[0], u[1], u[2], sigma_t, g, eta, geo, rng, 0.0)
         if k >= 0:
             s1[k] += val
             s2[k] += val * val

@@ -189,3 +189,32 @@ def test_window_techniques_on_a_slab_agree_with_analog(technique, medium, thickn
         assert stats.chi2.ppf(0.001, dof) < c < stats.chi2.ppf(0.999, dof), (side, c, dof)
         (ta, sa), (tb, sb) = ref.total(side=side), run.total(side=side)
         assert abs(ta - tb) < 4 * math.hypot(sa, sb), (side, ta, sa, tb, sb)
+
+
+@pytest.mark.parametrize("variance", [None, "adjoint"])
+def test_the_single_order_of_a_thin_slab_is_exact_with_honest_error_bars(variance):
+    """A slab of 2 mean free paths at η = 1.3, normal incidence, both faces: the single-order
+    next-event bins at 0.5 <= |x| <= 3 against exact single scattering (the model's bin averages),
+    chi-square below its 1 - 1e-4 quantile (false-failure rate 1e-4 per face and case), and at most
+    one of those bins flagged heavy-tailed. The part of the single order that reflects once at the
+    other face is estimated at each vertex; scored as analog exits instead, it came in rare heavy
+    exits, and a run read 10% low two mean free paths out with 2% error bars."""
+    from bssrdf_ref.models import get_model
+    from profiles.bin_average import bin_averages
+
+    m, slab = Medium(0.9, 0.1, eta=1.3), Slab(2.0)
+    spec = TallySpec(plane_nee=PlaneNEE((-3.25, 3.25, 13), width=0.5))
+    res = simulate(m, 0.0, 400_000, 17, tallies=spec, geometry=slab, progress=False, variance=variance)
+    model = get_model("single-scattering")
+    for side in ("reflect", "transmit"):
+        x, v, e = res.plane_profile("single", tally="plane_nee", side=side)
+        flags = res.heavy_tail("plane_nee", "single", side)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            avg = bin_averages(lambda px, py: model.exitance(m, px, py, 0.0, slab, side),
+                               res.arrays[f"{'transmit/' if side == 'transmit' else ''}plane_nee/x_edges"], 0.25,
+                               stderr=e)
+        use = (np.abs(x) >= 0.5) & (v > 0)
+        z = (v[use] - avg.values[use]) / np.hypot(e[use], avg.errors[use])
+        assert np.sum(z * z) < stats.chi2.isf(1e-4, use.sum()), (side, variance, np.round(z, 2))
+        assert flags[use].sum() <= 1, (side, variance, x[use][flags[use]])
