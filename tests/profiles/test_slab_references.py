@@ -91,9 +91,11 @@ def test_single_scattering_matches_the_single_order_bins_on_every_slab():
     assert total / dof_all <= 1.5, total / dof_all
 
 
-@pytest.mark.parametrize("name", SLABS[::7])
+@pytest.mark.parametrize("name", SLABS[3::7])
 def test_single_scattering_matches_the_single_order_bins(name):
-    """A seventh of the slab scenes in the default run (both faces)."""
+    """A seventh of the slab scenes in the default run (both faces): the 2-mfp slab of each albedo
+    and case (under a second a face; the model's profile of a thin slab at η = 1.3 sums many
+    internally reflected paths, 1-3 minutes a face, and is in the slow test)."""
     for side in ("reflect", "transmit"):
         c, dof = _single_chi2(name, side)
         assert c <= stats.chi2.isf(ALPHA, max(dof, 1)), (side, c, dof)
