@@ -71,9 +71,13 @@ D_NAMES = ("escaped", "absorbed", "cut_off", "specular", "roulette", "scattering
            "unscattered_reflected")
 D_SIZE = 14
 
-# the reflections at a face of a flight since its last vertex (a track's ``legs``): none, one at
-# the bottom face, one at the top face, any other (two or more)
-LEGS_OTHER, LEGS_DIRECT, LEGS_BOTTOM, LEGS_TOP = 0, 1, 2, 3
+# the reflections at the faces of a slab that a vertex's next-event estimate follows (its images),
+# on each face the mixture estimator is kept on: a flight that leaves after at most this many
+# reflections since its last vertex is covered by an estimate, one after more is scored as it leaves.
+# Measured on the single order of a 2-mfp slab at eta = 1.3 (1e6 photons, adjoint windows): one image
+# left the bins beyond its reach 10% low; two hold them (|z| <= 1.7 against exact single scattering)
+# in 4.7 s a run, six in 10.7 s
+NEE_IMAGES = 2
 
 def launch_parameters(medium, theta_i: float, *, absorption: str, boundary: str, w_min: float,
                       roulette_survival: float, max_events: int) -> np.ndarray:
@@ -183,6 +187,21 @@ def pop_copy(stack, sp):
 
 
 @njit(cache=True, inline="always")
+def nee_image(vx, vy, vz, ux, uy, uz, m, thickness, sigma_t, g, eta, geo, rng, ratio_far, ratio_near):
+    """The next-event estimate of the flight from a vertex that reflects ``m`` times between the two
+    faces of a slab before it leaves through the scored face z = 0 (the vertex at depth -vz in the
+    frame of that face): from the vertex's image (depth m T + d for even m, (m + 1) T - d for odd,
+    the direction mirrored for odd m), times the Fresnel reflectances at the far face
+    (``ratio_far``, (m + 1) // 2 of them) and at the scored one (``ratio_near``, m // 2).
+    :func:`~montecarlo.tallies.nee_point`'s (bin, score)."""
+    if m % 2 == 0:
+        return nee_point(vx, vy, vz - m * thickness, ux, uy, uz, sigma_t, g, eta, geo, rng,
+                         ratio_far, (m + 1) // 2, ratio_near, m // 2)
+    return nee_point(vx, vy, -(m + 1) * thickness - vz, ux, uy, -uz, sigma_t, g, eta, geo, rng,
+                     ratio_far, (m + 1) // 2, ratio_near, m // 2)
+
+
+@njit(cache=True, inline="always")
 def window_bounds(wp, w0):
     """Per cell of the window vector: (lower bound, upper bound, survival weight), absolute."""
     n_cells = int(wp[V_CELLS])
@@ -255,14 +274,14 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     ``unscattered_reflected`` through the top after a reflection at the bottom), never a bin of a
     tally. A next-event tally estimates the exits of each vertex's flight at its first crossing
     of a face (on every face it is kept on) and, on a slab with the mixture estimator, the exits
-    of the flight that reflects once at the other face first (the vertex's image in that face,
-    times its Fresnel reflectance; :func:`~montecarlo.tallies.nee_point`'s ``reflect_ratio``).
-    An exit that no estimate covers is scored into it as it happens: one after two or more
-    reflections since the last vertex, or after one at the face it leaves by (``legs``:
-    :data:`LEGS_DIRECT`, :data:`LEGS_BOTTOM`, :data:`LEGS_TOP`, :data:`LEGS_OTHER`). Without the
-    reflected estimate, the single order of a thin slab at η = 1.3 read 10% low two mean free paths
-    from the beam with error bars of 2%, unflagged, in one run of two: its part that reflects at
-    the bottom came as rare analog exits of high weight.
+    of the flight that reflects 1 to :data:`NEE_IMAGES` times between the faces first (from the
+    vertex's images in the faces, times the Fresnel reflectances there;
+    :func:`~montecarlo.tallies.nee_point`'s reflections). An exit that no estimate covers is
+    scored into it as it happens: one after more reflections since the last vertex (a track's
+    ``legs``). Without the images, the single order of a thin slab at η = 1.3 read 10% low two mean
+    free paths from the beam with error bars of 2%, unflagged, in one run of two: its part that
+    reflects at the bottom came as rare analog exits of high weight; with one image, the bins
+    beyond the reach of one reflection read 10% low in the same way.
 
     Weight windows (on when the window vector ``wp`` has a mesh kind,
     :mod:`montecarlo.variance.windows`): at each collision (after absorption and next-event
@@ -313,8 +332,8 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     off_bottom = int(tg[nee_bottom + TE_OFFSET]) if nee_bottom >= 0 else 0
     mix_top = nee_top >= 0 and tg[nee_top + TE_P + NEE_METHOD] == NEE_MIXTURE
     mix_bottom = nee_bottom >= 0 and tg[nee_bottom + TE_P + NEE_METHOD] == NEE_MIXTURE
-    refl_top = mix_top and gs[G_KIND] == SLAB  # the estimate through one reflection at the other face
-    refl_bottom = mix_bottom
+    images_top = NEE_IMAGES if mix_top and gs[G_KIND] == SLAB else 0  # estimates through reflections
+    images_bottom = NEE_IMAGES if mix_bottom else 0
     windows = wp[V_KIND] != 0.0
     guided = wp[V_GUIDE] != 0.0
     n_cells = int(wp[V_CELLS])
@@ -358,7 +377,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
         fam_score = 0.0
         checkpoint = False
         rest = 0.0
-        legs = LEGS_DIRECT  # the reflections at a face since the last vertex
+        legs = np.int64(0)  # the reflections at a face since the last vertex
         while True:  # one track (the photon, then each waiting copy)
             tracks += 1
             family += 1
@@ -404,18 +423,14 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                             if face != TOP:
                                 transmitted += e
                             u, v = surface_coordinates(face, x, y, z)
-                            covered = legs == LEGS_DIRECT or (legs == LEGS_BOTTOM and face == TOP and refl_top) \
-                                or (legs == LEGS_TOP and face != TOP and refl_bottom)
+                            covered = legs <= (images_top if face == TOP else images_bottom)
                             score_exit(face, u, v, ux, uy, uz, e, min(n, k_cls + 1) - 1, eta_face, covered, tg, buf)
                         if imp_on:
                             fam_score += e * exit_importance(face, x, y, wp)
                     if w == 0.0:
                         break
                     uz = -uz  # a plane face reflects the normal component
-                    if legs == LEGS_DIRECT:
-                        legs = LEGS_TOP if face == TOP else LEGS_BOTTOM
-                    else:
-                        legs = LEGS_OTHER
+                    legs += 1
                     if at_reflections:  # split a heavy photon, as at a checkpoint; the copies leave reflected
                         cell = collision_window(x, y, z, ux, uy, uz, wp)
                         room = stack_size - sp + 1
@@ -441,17 +456,17 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                             break
                         n += 1
                         scatterings += 1
-                        legs = LEGS_DIRECT
+                        legs = np.int64(0)
                         # ---- score the vertex: next-event estimates on the faces that keep them
                         if nee_top >= 0:
                             cls = min(n, k_cls + 1) - 1
                             if mix_top:
-                                k, val = nee_point(x, y, z, ux, uy, uz, sigma_t, g, eta, geo_top, rng_t, 0.0)
+                                k, val = nee_point(x, y, z, ux, uy, uz, sigma_t, g, eta, geo_top, rng_t, 0.0, 0, 0.0, 0)
                                 if k >= 0:
                                     buf[off_top + cls * geo_top[2] + k] += w * val
-                                if refl_top:  # the vertex's image in the bottom face
-                                    k, val = nee_point(x, y, -2.0 * thickness - z, ux, uy, -uz, sigma_t, g, eta,
-                                                       geo_top, rng_t, eta_out_below)
+                                for m in range(1, images_top + 1):  # the vertex's images in the faces
+                                    k, val = nee_image(x, y, z, ux, uy, uz, m, thickness, sigma_t, g, eta, geo_top,
+                                                       rng_t, eta_out_below, eta_out)
                                     if k >= 0:
                                         buf[off_top + cls * geo_top[2] + k] += w * val
                             else:
@@ -460,12 +475,12 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                             cls = min(n, k_cls + 1) - 1
                             if mix_bottom:
                                 k, val = nee_point(x, y, -(z + thickness), ux, uy, -uz, sigma_t, g, eta_below,
-                                                   geo_bottom, rng_t, 0.0)
+                                                   geo_bottom, rng_t, 0.0, 0, 0.0, 0)
                                 if k >= 0:
                                     buf[off_bottom + cls * geo_bottom[2] + k] += w * val
-                                if refl_bottom:  # the vertex's image in the top face
-                                    k, val = nee_point(x, y, z - thickness, ux, uy, uz, sigma_t, g, eta_below,
-                                                       geo_bottom, rng_t, eta_out)
+                                for m in range(1, images_bottom + 1):
+                                    k, val = nee_image(x, y, -(z + thickness), ux, uy, -uz, m, thickness, sigma_t, g,
+                                                       eta_below, geo_bottom, rng_t, eta_out, eta_out_below)
                                     if k >= 0:
                                         buf[off_bottom + cls * geo_bottom[2] + k] += w * val
                             else:

@@ -775,13 +775,15 @@ def nee_per_bin(vx, vy, vz, ux, uy, uz, w, cls, sigma_t, g, eta, tg, b, buf, rng
 
 
 @njit(cache=True, inline="always")
-def nee_point(vx, vy, vz, ux, uy, uz, sigma_t, g, eta, geo, rng, reflect_ratio):
+def nee_point(vx, vy, vz, ux, uy, uz, sigma_t, g, eta, geo, rng, ratio_a, n_a, ratio_b, n_b):
     """Next-event estimate, method ``"mixture"``: one surface point Q for the vertex at (vx, vy, vz).
 
-    ``geo`` is :func:`nee_geometry`. With ``reflect_ratio`` (n_outside / n_medium of another face
-    parallel to the scored one; 0: none) the vertex is that vertex's image in the other face, and
-    the direction its mirror image: the estimate is then that of the flight that reflects there
-    first, times the Fresnel reflectance at the same cosine (1 under total internal reflection). Returns the bin k of Q (-1: nothing to score) and the score per
+    ``geo`` is :func:`nee_geometry`. For a flight that reflects at faces parallel to the scored one
+    before it leaves, the vertex and direction are their images in those faces
+    (:func:`montecarlo.kernel.nee_image`), and the estimate is multiplied by ``n_a`` Fresnel
+    reflectances at index ratio ``ratio_a`` and ``n_b`` at ``ratio_b`` (n_outside / n_medium of
+    those faces), all at the same cosine (each 1 under total internal reflection); ``n_a = n_b =
+    0`` for the direct flight. Returns the bin k of Q (-1: nothing to score) and the score per
     unit photon weight. It takes and returns no arrays but the stream: a numba function that is
     handed an array counts references to it on every call, which here would cost as much as the
     estimate itself.
@@ -859,8 +861,10 @@ def nee_point(vx, vy, vz, ux, uy, uz, sigma_t, g, eta, geo, rng, reflect_ratio):
     val = p * math.exp(-sigma_t * r) / (f_h + f_s + c_p * p)
     if eta != 1.0:
         val *= 1.0 - fresnel_unpolarized(mu, 1.0 / eta)
-    if reflect_ratio != 0.0:
-        val *= fresnel_unpolarized(mu, reflect_ratio)
+    if n_a > 0:
+        val *= fresnel_unpolarized(mu, ratio_a) ** n_a
+    if n_b > 0:
+        val *= fresnel_unpolarized(mu, ratio_b) ** n_b
     return int(k), inv_q * val / (dx * 2.0 * hw)
 
 

@@ -132,7 +132,7 @@ def _vertex_scores(v, u, sigma_t, g, eta, geo, n_bins, n, rng):
     s1 = np.zeros(n_bins)
     s2 = np.zeros(n_bins)
     for _ in range(n):
-        k, val = nee_point(v[0], v[1], v[2], u[0], u[1], u[2], sigma_t, g, eta, geo, rng, 0.0)
+        k, val = nee_point(v[0], v[1], v[2], u[0], u[1], u[2], sigma_t, g, eta, geo, rng, 0.0, 0, 0.0, 0)
         if k >= 0:
             s1[k] += val
             s2[k] += val * val
