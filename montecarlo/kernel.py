@@ -45,7 +45,7 @@ import numpy as np
 from numba import njit, prange
 
 
-from .geometry import G_ETA_BELOW, G_KIND, G_THICKNESS, SLAB, TOP, distance_to_face, face_hit, face_normal_cos, \
+from .geometry import G_ETA_BELOW, G_IMAGES, G_KIND, G_THICKNESS, SLAB, TOP, distance_to_face, face_hit, face_normal_cos, \
     face_z, geometry_scalars, surface_coordinates
 from .rng import uniform, uniform_open
 from .phase import spin
@@ -71,13 +71,6 @@ D_NAMES = ("escaped", "absorbed", "cut_off", "specular", "roulette", "scattering
            "unscattered_reflected")
 D_SIZE = 14
 
-# the reflections at the faces of a slab that a vertex's next-event estimate follows (its images),
-# on each face the mixture estimator is kept on: a flight that leaves after at most this many
-# reflections since its last vertex is covered by an estimate, one after more is scored as it leaves.
-# Measured on the single order of a 2-mfp slab at eta = 1.3 (1e6 photons, adjoint windows): one image
-# left the bins beyond its reach 10% low; two hold them (|z| <= 1.7 against exact single scattering)
-# in 4.7 s a run, six in 10.7 s
-NEE_IMAGES = 2
 
 def launch_parameters(medium, theta_i: float, *, absorption: str, boundary: str, w_min: float,
                       roulette_survival: float, max_events: int) -> np.ndarray:
@@ -274,14 +267,16 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     ``unscattered_reflected`` through the top after a reflection at the bottom), never a bin of a
     tally. A next-event tally estimates the exits of each vertex's flight at its first crossing
     of a face (on every face it is kept on) and, on a slab with the mixture estimator, the exits
-    of the flight that reflects 1 to :data:`NEE_IMAGES` times between the faces first (from the
-    vertex's images in the faces, times the Fresnel reflectances there;
+    of the flight that reflects 1 to m times between the faces first (m from the geometry vector,
+    :func:`~montecarlo.geometry.reflection_images`: enough to reach the tally's lateral extent;
+    from the vertex's images in the faces, times the Fresnel reflectances there;
     :func:`~montecarlo.tallies.nee_point`'s reflections). An exit that no estimate covers is
     scored into it as it happens: one after more reflections since the last vertex (a track's
     ``legs``). Without the images, the single order of a thin slab at η = 1.3 read 10% low two mean
     free paths from the beam with error bars of 2%, unflagged, in one run of two: its part that
     reflects at the bottom came as rare analog exits of high weight; with one image, the bins
-    beyond the reach of one reflection read 10% low in the same way.
+    beyond the reach of one reflection read 10% low in the same way, and with two, 25% low seven
+    mean free paths out.
 
     Weight windows (on when the window vector ``wp`` has a mesh kind,
     :mod:`montecarlo.variance.windows`): at each collision (after absorption and next-event
@@ -332,8 +327,9 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     off_bottom = int(tg[nee_bottom + TE_OFFSET]) if nee_bottom >= 0 else 0
     mix_top = nee_top >= 0 and tg[nee_top + TE_P + NEE_METHOD] == NEE_MIXTURE
     mix_bottom = nee_bottom >= 0 and tg[nee_bottom + TE_P + NEE_METHOD] == NEE_MIXTURE
-    images_top = NEE_IMAGES if mix_top and gs[G_KIND] == SLAB else 0  # estimates through reflections
-    images_bottom = NEE_IMAGES if mix_bottom else 0
+    images = int(gv[G_IMAGES])  # estimates through reflections between a slab's faces
+    images_top = images if mix_top and gs[G_KIND] == SLAB else 0
+    images_bottom = images if mix_bottom else 0
     windows = wp[V_KIND] != 0.0
     guided = wp[V_GUIDE] != 0.0
     n_cells = int(wp[V_CELLS])
