@@ -52,7 +52,7 @@ def _kernel(medium, theta, geometry, spec, photons):
                           max_events=DEFAULTS["max_events"])
     layout = spec.layout(g.sides)
     c0 = time.process_time()
-    diag, _ = trace_batches(p, geometry_vector(g, medium.eta), layout.vector, off_vector(), batch_states(2, 64),
+    diag, _ = trace_batches(p, geometry_vector(g, medium.eta, spec.nee_lateral()), layout.vector, off_vector(), batch_states(2, 64),
                             np.full(64, photons // 64, dtype=np.int64), layout.shapes)
     return time.process_time() - c0, float(diag[:, D_SCATTERINGS].sum())
 

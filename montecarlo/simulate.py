@@ -85,15 +85,6 @@ def kernel_hash() -> str:
     return kernel.sources_digest()[:16]
 
 
-def _nee_lateral(tallies: TallySpec) -> float:
-    """The farthest a point of the next-event tally lies from the beam's axis (0: none)."""
-    t = tallies.plane_nee
-    if t is None:
-        return 0.0
-    e = t.x.edges
-    return float(math.hypot(max(abs(e[0]), abs(e[-1])), 0.5 * t.width))
-
-
 def _check_int(name, v, lo, hi=None):
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)) and not (isinstance(v, float) and v.is_integer()):
         raise ValueError(f"{name} must be an integer >= {lo}; got {v!r}")
@@ -203,7 +194,7 @@ def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
                           w_min=opts["w_min"], roulette_survival=opts["roulette_survival"],
                           max_events=opts["max_events"])
     return RunPlan(medium=medium, theta_i=theta_i, photons=photons, seed=seed, tallies=tallies, threads=threads,
-                   target=target, options=opts, p=p, gv=geometry_vector(geometry, medium.eta, _nee_lateral(tallies)),
+                   target=target, options=opts, p=p, gv=geometry_vector(geometry, medium.eta, tallies.nee_lateral()),
                    layout=tallies.layout(geometry.sides),
                    wp=_variance.off_vector() if cfg is None else _variance.kernel_vector(cfg, cfg.resolve(medium, tallies, geometry),
                                                                                          ww),

@@ -423,6 +423,15 @@ class TallySpec:
         """The tallies of a run on ``sides``: per face ``total`` first, then :meth:`active`."""
         return list(self.layout(sides).shapes)
 
+    def nee_lateral(self) -> float:
+        """The farthest a point of the next-event tally lies from the beam's axis (0: no such
+        tally): how far its estimates through a slab's reflections must reach
+        (:func:`montecarlo.geometry.reflection_images`)."""
+        if self.plane_nee is None:
+            return 0.0
+        e = self.plane_nee.x.edges
+        return float(math.hypot(max(abs(e[0]), abs(e[-1])), 0.5 * self.plane_nee.width))
+
     def areas(self) -> dict[str, np.ndarray]:
         """Bin measure (area, or solid angle for the direction histogram) of each active tally, by
         its name on either face (:func:`tally_name`)."""

@@ -62,7 +62,7 @@ def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, varian
     n_b = np.full(batches, photons // batches, dtype=np.int64)
     n_b[: photons % batches] += 1  # as simulate splits a round
     layout = tallies.layout(as_geometry(geometry).sides)
-    diag, raw = trace_batches(p, geometry_vector(geometry, medium.eta), layout.vector, wp,
+    diag, raw = trace_batches(p, geometry_vector(geometry, medium.eta, tallies.nee_lateral()), layout.vector, wp,
                               batch_states(seed, batches, 0), n_b, layout.shapes)
     W, areas, out = tallies.view_weights(), tallies.areas(), {}
     for t in layout.shapes:
