@@ -25,15 +25,16 @@ from bssrdf_ref.lazy import lazy_exports
 #: each public name and the submodule it lives in; imported on first use (PEP 562), so that
 #: ``import montecarlo.cli`` or ``montecarlo.result`` does not load numba, the kernels or scipy
 _HOMES = {
-    "Target": "precision", "Result": "result",
+    "Target": "precision", "Result": "result", "ExitAngles": "result",
     "DEFAULTS": "simulate", "CutoffWarning": "simulate", "TargetNotMet": "simulate", "simulate": "simulate",
     "Splitting": "variance", "AdjointWindows": "variance", "PilotWindows": "variance", "StoredWindows": "variance",
-    **{n: "tallies" for n in ("DirectionHist", "Map2D", "PlaneNEE", "PlaneSector", "PlaneStrip", "Radial", "TallySpec",
-                              "UniformGrid")},
+    **{n: "tallies" for n in ("DirectionHist", "DirectionByPosition", "Map2D", "PlaneNEE", "PlaneSector",
+                              "PlaneStrip", "Radial", "TallySpec", "UniformGrid")},
 }
 
 __all__ = ["simulate", "Target", "Result", "TallySpec", "Map2D", "Radial", "PlaneStrip", "PlaneSector", "PlaneNEE",
-           "DirectionHist", "UniformGrid", "Splitting", "AdjointWindows", "PilotWindows", "StoredWindows",
+           "DirectionHist", "DirectionByPosition", "ExitAngles", "UniformGrid", "Splitting", "AdjointWindows",
+           "PilotWindows", "StoredWindows",
            "CutoffWarning", "TargetNotMet", "DEFAULTS"]
 
 

@@ -82,7 +82,8 @@ __all__ = ["Target", "batch_means", "batch_covariance", "correlation_of", "heavy
            "grubbs_critical", "student_t_isf",
            "HEAVY_TAIL_ALPHA", "bin_distances",
            "target_status", "TargetStatus", "next_round", "relative_error", "flags_allowed",
-           "target_tallies", "is_spatial", "counted_sides", "NoBinsCounted", "floor_bound", "floor_out_of_reach"]
+           "target_tallies", "is_spatial", "is_flagged", "counted_sides", "NoBinsCounted", "floor_bound",
+           "floor_out_of_reach"]
 
 #: nominal false-flag rate per bin of the heavy-tail test (:func:`heavy_tail`): the rate for batch
 #: sums drawn from an exponential law (skewness 2); batch sums less skewed are flagged less
@@ -116,6 +117,15 @@ PLANE = PLANE_TALLIES
 def is_spatial(name: str) -> bool:
     """True for a spatial tally on any face (``plane_nee``, ``transmit/plane_nee``, ...)."""
     return split_name(name)[0] in SPATIAL
+
+
+#: the tallies whose bins carry the heavy-tail diagnostic: the spatial ones and the exit directions by position
+FLAGGED = SPATIAL + ("direction_by_position",)
+
+
+def is_flagged(name: str) -> bool:
+    """True for a tally on any face whose bins carry the heavy-tail diagnostic (:data:`FLAGGED`)."""
+    return split_name(name)[0] in FLAGGED
 
 
 def target_tallies(active) -> list[str]:

@@ -40,7 +40,7 @@ from bssrdf_ref.storage import array_manifest, atomic_write, mismatched_arrays
 
 from .tallies import PLANE_TALLIES, TallySpec, tally_name
 
-__all__ = ["Result", "FORMAT", "run_paths", "read_run_files", "BATCH_PHOTONS", "energy_names"]
+__all__ = ["Result", "ExitAngles", "FORMAT", "run_paths", "read_run_files", "BATCH_PHOTONS", "energy_names"]
 
 FORMAT = "bssrdf-ref-mc/1"
 _MANIFEST_KEY = "__manifest__"
@@ -82,6 +82,35 @@ def _paths(path) -> tuple[Path, Path]:
     if p.suffix != ".npz":
         p = p.with_name(p.name + ".npz")
     return p, p.with_suffix(".json")
+
+
+@dataclass(frozen=True)
+class ExitAngles:
+    """The exit directions by position of one order view on one face (:meth:`Result.angles`).
+
+    ``value[k, i, j]`` is the exitance per unit area per unit mu_o per unit phi_o in position bin
+    ``k`` (``position`` ``"x"``: the plane-of-incidence bins of ``position_edges`` times |y| <
+    ``width``/2; ``"r"``: the annuli of ``position_edges``), exit cosine bin ``i`` (``mu_edges``,
+    the direction outside) and azimuth bin ``j`` (``phi_edges``, phi_o = 0 toward +x), with its
+    standard error and heavy-tail flag. The radiance outside is value / mu_o.
+    """
+
+    position: str
+    position_edges: np.ndarray
+    width: float | None
+    mu_edges: np.ndarray
+    phi_edges: np.ndarray
+    value: np.ndarray
+    stderr: np.ndarray
+    heavy_tail: np.ndarray
+
+    @property
+    def position_centres(self) -> np.ndarray:
+        return 0.5 * (self.position_edges[1:] + self.position_edges[:-1])
+
+    def exitance(self) -> np.ndarray:
+        """Rd of each position bin: the sum of value x d(mu_o) x d(phi_o) over its direction bins."""
+        return np.einsum("kij,i,j->k", self.value, np.diff(self.mu_edges), np.diff(self.phi_edges))
 
 
 @dataclass
@@ -189,7 +218,7 @@ class Result:
         """The ``all`` view of ``tally`` computed again from its per-batch sums (value, stderr and,
         for a spatial tally, max_share and heavy_tail by :func:`montecarlo.precision.heavy_tail`
         as it is now); None when the run did not keep the sums."""
-        from .precision import batch_means, heavy_tail, is_spatial
+        from .precision import batch_means, heavy_tail, is_flagged
 
         got = self.batch_sums(tally)
         if got is None:
@@ -198,7 +227,7 @@ class Result:
         area = self.tallies.areas()[tally]
         m, se = batch_means(sums, n_b)
         out = {"value": m / area, "stderr": se / area}
-        if is_spatial(tally):
+        if is_flagged(tally):
             share, _, flag = heavy_tail(sums, n_b)
             out["max_share"], out["heavy_tail"] = share, flag
         return out
@@ -262,6 +291,21 @@ class Result:
         name = tally_name("map2d", side)
         xe, ye = self.arrays[f"{name}/x_edges"], self.arrays[f"{name}/y_edges"]
         return 0.5 * (xe[1:] + xe[:-1]), 0.5 * (ye[1:] + ye[:-1]), v, e
+
+    def angles(self, order: str = "all", side: str = "reflect") -> ExitAngles:
+        """The exit directions by position (:class:`montecarlo.tallies.DirectionByPosition`) of the
+        order view ``order`` on ``side``; ``ValueError`` when the run has no such tally."""
+        check_side(self.geometry, side)
+        t = self.tallies.direction_by_position
+        if t is None:
+            raise ValueError("this run has no direction_by_position tally (trace it with "
+                             "TallySpec(direction_by_position=...) or `bssrdf-ref trace --angles`)")
+        v, e = self.value("direction_by_position", order, side)
+        name = tally_name("direction_by_position", side)
+        return ExitAngles(position=t.position, position_edges=self.arrays[f"{name}/{t.position}_edges"],
+                          width=t.width, mu_edges=self.arrays[f"{name}/mu_edges"],
+                          phi_edges=self.arrays[f"{name}/phi_edges"], value=v, stderr=e,
+                          heavy_tail=self.heavy_tail("direction_by_position", order, side))
 
     def summary(self) -> str:
         t, te = self.total()

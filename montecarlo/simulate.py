@@ -11,8 +11,8 @@ bit-identical results at any thread count. A run with a :class:`~montecarlo.prec
 decides after each whole round whether to stop and how many photons the next round gets.
 
 Standard errors are batch means over the batches' sums of all rounds (the ratio estimator of
-:func:`montecarlo.precision.batch_means`); every spatial bin also records the heavy-tail
-diagnostic of :func:`montecarlo.precision.heavy_tail`.
+:func:`montecarlo.precision.batch_means`); every spatial bin, and every bin of exit direction by
+position, also records the heavy-tail diagnostic of :func:`montecarlo.precision.heavy_tail`.
 
 Estimator defaults (measured with ``benchmarks/bench_tracer.py --estimators``, figure of merit
 FOM = 1 / (relative variance x seconds), 2 cores): **analog absorption** and **stochastic
@@ -50,7 +50,7 @@ from .kernel import D_ABSORBED, D_BOUNDARY, D_CUT_OFF, D_ESCAPED, D_MAX_EVENTS, 
 from .batches import new_raw as _new_raw, run_kernel as _run_kernel, trace_batches
 from .compiled import warm_up
 from .precision import (NoBinsCounted, Target, batch_means, counted_sides, floor_out_of_reach, heavy_tail,
-                        is_spatial, next_round, relative_error, target_status, target_tallies)
+                        is_flagged, is_spatial, next_round, relative_error, target_status, target_tallies)
 from .result import BATCH_PHOTONS, Result, energy_names
 from .rng import batch_states
 from .tallies import TallySpec, split_name
@@ -527,7 +527,7 @@ def reduce_rounds(plan: RunPlan, done: _Rounds) -> dict:
             val, se = batch_means(by_view[:, j], n_b)
             arrays[f"{t}/{v}"] = np.asarray(val / areas[t], dtype=np.float64)
             arrays[f"{t}/{v}/stderr"] = np.asarray(se / areas[t], dtype=np.float64)
-            if is_spatial(t):
+            if is_flagged(t):
                 share, _, flag = heavy_tail(by_view[:, j], n_b)
                 arrays[f"{t}/{v}/max_share"] = np.asarray(share, dtype=np.float64)
                 arrays[f"{t}/{v}/heavy_tail"] = np.asarray(flag, dtype=bool)
@@ -711,5 +711,9 @@ def _edges(t: TallySpec, names: list, arrays: dict) -> None:
         elif tally in ("plane_strip", "plane_sector", "plane_nee"):
             arrays[f"{name}/x_edges"] = s.x.edges
         elif tally == "direction":
+            arrays[f"{name}/mu_edges"] = s.mu_edges
+            arrays[f"{name}/phi_edges"] = s.phi_edges
+        elif tally == "direction_by_position":
+            arrays[f"{name}/{s.position}_edges"] = s.positions.edges
             arrays[f"{name}/mu_edges"] = s.mu_edges
             arrays[f"{name}/phi_edges"] = s.phi_edges

@@ -20,6 +20,11 @@ Tallies (each optional; the total and the energy balance are always kept)
                    same error far from the beam.
 ``DirectionHist``  exit directions (outside the medium), per unit solid angle per unit incident
                    power, in bins of (cos theta_o, phi_o).
+``DirectionByPosition``
+                   exit directions by exit position: the exitance per unit area per unit
+                   cos theta_o per unit phi_o (analog), in bins of (position, cos theta_o, phi_o),
+                   the position a plane-of-incidence strip bin or an annulus; summed over its
+                   direction bins times d(cos theta_o) d(phi_o) it is that position bin's Rd.
 =================  ==========================================================================
 
 Next-event estimation (``PlaneNEE``)
@@ -100,6 +105,7 @@ __all__ = [
     "PlaneSector",
     "PlaneNEE",
     "DirectionHist",
+    "DirectionByPosition",
     "TallySpec",
     "score_exit",
     "nee_geometry",
@@ -313,11 +319,109 @@ class DirectionHist:
         return np.full((self.n_mu, self.n_phi), (1.0 / self.n_mu) * (2 * np.pi / self.n_phi))
 
 
+def _count(name: str, v, largest: int) -> int:
+    """``v`` as an integer in [1, ``largest``], or ``ValueError`` naming ``name``."""
+    try:
+        ok = int(v) == v and 1 <= int(v) <= largest
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be an integer in [1, {largest:.0e}]; got {v!r}")
+    return int(v)
+
+
+@dataclass(frozen=True)
+class DirectionByPosition:
+    """Exit directions by exit position: bins of (position, cos theta_o, phi_o), analog scoring.
+
+    The position is either a plane-of-incidence bin (``x`` = (start, stop, n) times |y| <
+    ``width``/2, the bins of :class:`PlaneStrip`) or an annulus (``r`` = (start, stop, n), start
+    >= 0, the bins of :class:`Radial`, meant for normal incidence). The direction is that outside
+    the medium (refracted out with eta = n_medium / n_outside; refraction keeps the azimuth):
+    ``n_mu`` uniform bins of mu_o = cos theta_o in [0, 1] and ``n_phi`` of phi_o = atan2(u_y, u_x)
+    in [-pi, pi), phi_o = 0 toward +x (the forward side of an oblique beam). Every exit of every
+    order is scored, as by :class:`PlaneStrip`.
+
+    A value is the weight of its bin per photon per unit area per unit mu_o per unit phi_o, so that
+    the sum of value x d_mu x d_phi over a position's direction bins is that bin's Rd (the strip
+    or radial tally's value on the same bins); the radiance outside is value / mu_o.
+
+    Examples
+    --------
+    >>> t = DirectionByPosition(x=(-4.0, 4.0, 8), n_mu=10, n_phi=4)
+    >>> t.area().shape
+    (8, 10, 4)
+    >>> float(t.area()[0, 0, 0])  # 1 x 0.5 in area times 0.1 in mu_o times pi/2 in phi_o
+    0.07853981633974483
+    """
+
+    x: UniformGrid | None = None
+    r: UniformGrid | None = None
+    width: float | None = None
+    n_mu: int = 10
+    n_phi: int = 8
+
+    def __init__(self, x=None, r=None, width=None, n_mu=10, n_phi=8):
+        if (x is None) == (r is None):
+            raise ValueError("direction_by_position takes exactly one of x (plane-of-incidence bins) and r (annuli)")
+        if x is not None:
+            object.__setattr__(self, "x", _as_grid("direction_by_position x", x))
+            object.__setattr__(self, "r", None)
+            object.__setattr__(self, "width", require_positive("direction_by_position width",
+                                                               0.5 if width is None else width))
+        else:
+            g = _as_grid("direction_by_position r", r)
+            if g.start < 0:
+                raise ValueError(f"direction_by_position r start must be >= 0; got {g.start}")
+            if width is not None:
+                raise ValueError(f"direction_by_position width is for x bins (a strip); annuli r take none; "
+                                 f"got {width}")
+            object.__setattr__(self, "x", None)
+            object.__setattr__(self, "r", g)
+            object.__setattr__(self, "width", None)
+        object.__setattr__(self, "n_mu", _count("direction_by_position n_mu", n_mu, 100_000))
+        object.__setattr__(self, "n_phi", _count("direction_by_position n_phi", n_phi, 100_000))
+        if self.positions.n * self.n_mu * self.n_phi > 10_000_000:
+            raise ValueError(f"direction_by_position must have at most 1e7 bins (positions x n_mu x n_phi); got "
+                             f"{self.positions.n} x {self.n_mu} x {self.n_phi}")
+
+    @property
+    def position(self) -> str:
+        """``"x"`` (plane-of-incidence bins) or ``"r"`` (annuli)."""
+        return "x" if self.x is not None else "r"
+
+    @property
+    def positions(self) -> UniformGrid:
+        """The position bins: ``x`` or ``r``."""
+        return self.x if self.x is not None else self.r
+
+    @property
+    def mu_edges(self) -> np.ndarray:
+        return np.linspace(0.0, 1.0, self.n_mu + 1)
+
+    @property
+    def phi_edges(self) -> np.ndarray:
+        return np.linspace(-np.pi, np.pi, self.n_phi + 1)
+
+    def position_area(self) -> np.ndarray:
+        """Area of each position bin: the strip rectangle, or the annulus."""
+        if self.x is not None:
+            return np.full(self.x.n, self.x.width * self.width)
+        e = self.r.edges
+        return np.pi * (e[1:] ** 2 - e[:-1] ** 2)
+
+    def area(self) -> np.ndarray:
+        """(positions, n_mu, n_phi) measure of a bin: area x d(mu_o) x d(phi_o)."""
+        d = (1.0 / self.n_mu) * (2.0 * np.pi / self.n_phi)
+        shape = (self.positions.n, self.n_mu, self.n_phi)
+        return np.broadcast_to(self.position_area()[:, None, None] * d, shape).copy()
+
+
 #: the plane-of-incidence tallies, in the order :meth:`TallySpec.plane_tally` takes the first
 PLANE_TALLIES = ("plane_nee", "plane_strip", "plane_sector")
 
 _KINDS = {"map2d": Map2D, "radial": Radial, "plane_strip": PlaneStrip, "plane_sector": PlaneSector,
-          "plane_nee": PlaneNEE, "direction": DirectionHist}
+          "plane_nee": PlaneNEE, "direction": DirectionHist, "direction_by_position": DirectionByPosition}
 
 
 @dataclass(frozen=True)
@@ -334,6 +438,7 @@ class TallySpec:
     plane_sector: PlaneSector | None = None
     plane_nee: PlaneNEE | None = None
     direction: DirectionHist | None = None
+    direction_by_position: DirectionByPosition | None = None
     orders: int = 1
 
     def __post_init__(self):
@@ -424,8 +529,9 @@ class TallySpec:
         return list(self.layout(sides).shapes)
 
     def areas(self) -> dict[str, np.ndarray]:
-        """Bin measure (area, or solid angle for the direction histogram) of each active tally, by
-        its name on either face (:func:`tally_name`)."""
+        """Bin measure (area, or solid angle for the direction histogram, area x d(mu_o) x d(phi_o)
+        for the direction-by-position bins) of each active tally, by its name on either face
+        (:func:`tally_name`)."""
         out = {"total": np.array(1.0)}
         for name in self.active():
             out[name] = getattr(self, name).area()
@@ -454,9 +560,14 @@ TG_HEADER = 8
 TE_KIND, TE_FACE, TE_OFFSET, TE_BINS, TE_P = range(5)
 TE_SIZE = 12
 #: kernel codes of the tally kinds; slot TE_P + i of an entry holds its kind's i-th parameter
-K_TOTAL, K_MAP2D, K_RADIAL, K_STRIP, K_SECTOR, K_NEE, K_DIRECTION = range(1, 8)
+K_TOTAL, K_MAP2D, K_RADIAL, K_STRIP, K_SECTOR, K_NEE, K_DIRECTION, K_DIR_POS = range(1, 9)
 _KIND_CODES = {"total": K_TOTAL, "map2d": K_MAP2D, "radial": K_RADIAL, "plane_strip": K_STRIP,
-               "plane_sector": K_SECTOR, "plane_nee": K_NEE, "direction": K_DIRECTION}
+               "plane_sector": K_SECTOR, "plane_nee": K_NEE, "direction": K_DIRECTION,
+               "direction_by_position": K_DIR_POS}
+#: the direction-by-position entry's parameters: position kind (DP_STRIP or DP_ANNULI), the position
+#: grid (start, width, n), the strip's half width, n_mu, n_phi
+DP_KIND, DP_HW, DP_NMU, DP_NPHI = 0, 4, 5, 6
+DP_STRIP, DP_ANNULI = 0.0, 1.0
 #: the next-event entry's parameters after its grid (x0, dx, n): half width, reach, near, method
 NEE_HW, NEE_REACH, NEE_NEAR, NEE_METHOD = 3, 4, 5, 6
 NEE_PER_BIN, NEE_MIXTURE = 0.0, 1.0
@@ -480,6 +591,10 @@ def _kernel_parameters(name: str, t) -> tuple[tuple[int, ...], tuple[float, ...]
     if name == "plane_nee":
         return (t.x.n,), (t.x.start, t.x.width, t.x.n, 0.5 * t.width, min(t.reach, 1e300), max(t.x.width, t.width),
                           NEE_MIXTURE if t.method == "mixture" else NEE_PER_BIN)
+    if name == "direction_by_position":
+        g = t.positions
+        return (g.n, t.n_mu, t.n_phi), (DP_STRIP if t.x is not None else DP_ANNULI, g.start, g.width, g.n,
+                                        0.5 * t.width if t.x is not None else 0.0, t.n_mu, t.n_phi)
     return (t.n_mu, t.n_phi), (t.n_mu, t.n_phi)
 
 
@@ -591,12 +706,30 @@ def _exit_bin(kind, tg, b, x, y, ux, uy, uz, eta):
         if abs(y) < abs(x) * tg[b + TE_P + 3]:
             return _bin(x, tg[b + TE_P], tg[b + TE_P + 1], int(tg[b + TE_P + 2]))
         return -1
-    # K_DIRECTION: refract out, n_medium sin(theta_in) = n_out sin(theta_out), eta = n_medium / n_out
-    nmu = int(tg[b + TE_P])
+    if kind == K_DIR_POS:
+        if tg[b + TE_P + DP_KIND] == DP_STRIP:
+            if not abs(y) < tg[b + TE_P + DP_HW]:
+                return -1
+            k = _bin(x, tg[b + TE_P + 1], tg[b + TE_P + 2], int(tg[b + TE_P + 3]))
+        else:
+            k = _bin(math.sqrt(x * x + y * y), tg[b + TE_P + 1], tg[b + TE_P + 2], int(tg[b + TE_P + 3]))
+        if k < 0:
+            return -1
+        nmu = int(tg[b + TE_P + DP_NMU])
+        nphi = int(tg[b + TE_P + DP_NPHI])
+        return k * nmu * nphi + _direction_bin(ux, uy, uz, eta, nmu, nphi)
+    # K_DIRECTION
+    return _direction_bin(ux, uy, uz, eta, int(tg[b + TE_P]), int(tg[b + TE_P + 1]))
+
+
+@njit(cache=True, inline="always")
+def _direction_bin(ux, uy, uz, eta, nmu, nphi):
+    """Bin (flat: mu_o major, phi_o minor) of the direction outside of an exit with inside direction
+    (ux, uy, uz): refracted out, n_medium sin(theta_in) = n_out sin(theta_out), eta = n_medium / n_out,
+    mu_o = cos(theta_out) in [0, 1], phi_o = atan2(uy, ux) in [-pi, pi) (refraction keeps it)."""
     s2 = eta * eta * (1.0 - uz * uz)
     mu_o = math.sqrt(max(0.0, 1.0 - s2))
     i = min(int(mu_o * nmu), nmu - 1)
-    nphi = int(tg[b + TE_P + 1])
     j = min(int((math.atan2(uy, ux) + math.pi) / (2.0 * math.pi) * nphi), nphi - 1)
     return i * nphi + j
 
