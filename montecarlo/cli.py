@@ -31,7 +31,8 @@ from bssrdf_ref.render.cli import RenderSource, add_render_source
 
 __all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace", "check_serves",
            "add_profile_mc_options", "run_profile_mc", "load_run", "bins_provenance", "bins_comment",
-           "check_run_options", "check_floor", "parse_range", "allow_negative_ranges", "technique_line"]
+           "check_run_options", "check_floor", "parse_range", "allow_negative_ranges", "technique_line",
+           "angles_from_args", "angles_provenance"]
 
 TRACE_EXAMPLE = """example:
   bssrdf-ref trace --sigma-s 1 --sigma-a 0.01 --theta-i 45 --photons 1000000 --seed 1 --output run.npz
@@ -47,7 +48,8 @@ def add_commands(subparsers) -> None:
     ``profile`` and ``render``)."""
     add_trace_parser(subparsers)
     add_profile_source(subparsers, "mc", "a stored photon-tracer run's plane-of-incidence profile with rd_stderr "
-                       "(--x: the stored bin of each point; default the bin centres)", add_profile_mc_options,
+                       "(--x: the stored bin of each point; default the bin centres), or with --angles its exit directions by "
+                       "position", add_profile_mc_options,
                        run_profile_mc)
     add_render_source(subparsers, "mc", RenderSource(render_mc, method="tracer", samples=200_000, frames=1,
                                                      min_samples=32, lights=("disk",)))
@@ -107,6 +109,12 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="radial annuli RSTART:RSTOP:N (default 0:16.5:33 at theta_i = 0, none otherwise)")
     t.add_argument("--map", default=None, help="2D map X0:X1:NX,Y0:Y1:NY (default none)")
     t.add_argument("--orders", type=int, default=1, help="keep scattering orders 1..K apart (default 1: single/multiple)")
+    t.add_argument("--angles", default=None, metavar="NMU,NPHI",
+                   help="also tally the exit direction by position: NMU bins of cos(theta_o) in [0, 1] and NPHI of "
+                        "phi_o in [-pi, pi) outside the medium, in each bin of --angles-at (default none)")
+    t.add_argument("--angles-at", choices=("plane", "radial"), default=None,
+                   help="the positions of --angles: the plane-of-incidence bins (plane: --grid, --strip-width; the "
+                        "default) or the annuli (radial: --radial, default 0:16.5:33; for normal incidence)")
     g = p.add_argument_group("precision target (instead of a fixed photon count)")
     g.add_argument("--target-error", type=float, default=None,
                    help="trace until every plane bin with Rd >= --floor has this relative standard error, e.g. 0.01")
@@ -164,7 +172,35 @@ def tallies_from_args(args, choice: dict):
         if len(parts) != 2:
             raise ValueError(f"--map must be X0:X1:NX,Y0:Y1:NY; got {args.map!r}")
         kw["map2d"] = Map2D(parse_range(parts[0], "--map x"), parse_range(parts[1], "--map y"))
+    angles = angles_from_args(args, grid)
+    if angles is not None:
+        kw["direction_by_position"] = angles
     return TallySpec(orders=args.orders, **kw)
+
+
+def angles_from_args(args, grid):
+    """The :class:`montecarlo.tallies.DirectionByPosition` of ``--angles NMU,NPHI`` at the positions
+    of ``--angles-at`` (``grid``: the ``--grid`` bins), or None; ``ValueError`` naming the option."""
+    from .tallies import DirectionByPosition
+
+    text, at = getattr(args, "angles", None), getattr(args, "angles_at", None)
+    if text is None:
+        if at is not None:
+            raise ValueError("--angles-at goes with --angles NMU,NPHI")
+        return None
+    parts = str(text).split(",")
+    try:
+        n_mu, n_phi = (int(v) for v in parts)
+    except ValueError:
+        raise ValueError(f"--angles must be NMU,NPHI, two whole numbers >= 1 (bins of cos theta_o and of phi_o), "
+                         f"e.g. 10,8; got {text!r}") from None
+    for name, n in (("NMU", n_mu), ("NPHI", n_phi)):
+        if not 1 <= n <= 100_000:
+            raise ValueError(f"--angles {name} must be a whole number in [1, 100000]; got {n} (from {text!r})")
+    if at == "radial":
+        r = parse_range(args.radial, "--radial") if args.radial is not None else (0.0, 16.5, 33)
+        return DirectionByPosition(r=r, n_mu=n_mu, n_phi=n_phi)
+    return DirectionByPosition(x=grid, width=args.strip_width, n_mu=n_mu, n_phi=n_phi)
 
 
 def variance_from_args(args, choice: dict):
@@ -367,6 +403,11 @@ def add_profile_mc_options(group) -> None:
     group.add_argument("--tally", default=None, metavar="NAME",
                        help="which of the run's tallies: plane_nee, plane_strip (as --estimator made them) or radial "
                             "(normal incidence); default plane_nee, else plane_strip, else radial")
+    group.add_argument("--angles", action="store_const", const=True, default=None,
+                       help="dump the run's exit directions by position (trace --angles) instead of a profile: "
+                            "one row per (position, cos theta_o, phi_o) bin, header x (or r),mu_o,phi_o,value,"
+                            "value_stderr,heavy_tail; value is Rd per unit cos theta_o per unit phi_o (radiance "
+                            "= value / mu_o)")
 
 
 def profile_from_run(res, x_range=None, order="all", tally=None, side="reflect"):
@@ -492,6 +533,8 @@ def run_profile_mc(args, out=None) -> int:
     views = res.tallies.views()
     if order not in views:
         raise ValueError(f"--order must be one of {', '.join(views)}; got {order!r}")
+    if getattr(args, "angles", None):
+        return _run_profile_angles(args, res, order, side, out)
     x, rd, se, tally = profile_from_run(res, x_range, order, tally, side)
     y = np.zeros_like(x)
     bins = bins_provenance(res, tally, binned=x_range is None)
@@ -525,4 +568,81 @@ def run_profile_mc(args, out=None) -> int:
                "partial": res.partial, "run": str(run)}
         text = json.dumps(doc, indent=1) + "\n"
     write_output(text, getattr(args, "output", None), out)
+    return 0
+
+
+# ---- profile mc --angles -----------------------------------------------------------------------------
+#: what a value of ``profile mc --angles`` is (the sidecar's and the JSON's ``values``)
+ANGLES_VALUES = ("bin averages of the exitance per unit area per unit cos(theta_o) per unit phi_o, the direction "
+                 "outside the medium (radiance = value / mu_o; the sum of value x d_mu x d_phi over a position's "
+                 "direction bins is its Rd)")
+
+
+def angles_provenance(res) -> dict:
+    """The bins of a run's exit directions by position: the tally, its positions (``grid``
+    START:STOP:N and ``strip_width``, or ``r_grid``), ``n_mu`` and ``n_phi``."""
+    t = res.tallies.direction_by_position
+    g = t.positions
+    out = {"tally": "direction_by_position"}
+    if t.position == "x":
+        out.update(grid=f"{g.start!r}:{g.stop!r}:{g.n}", strip_width=float(t.width))
+    else:
+        out["r_grid"] = f"{g.start!r}:{g.stop!r}:{g.n}"
+    return {**out, "n_mu": t.n_mu, "n_phi": t.n_phi}
+
+
+def _run_profile_angles(args, res, order: str, side: str, out) -> int:
+    """``profile mc --angles``: the run's :meth:`montecarlo.Result.angles` as CSV (one row per bin,
+    header on line 1, the sidecar saying what the values are) or JSON."""
+    from bssrdf_ref.cli import profile_comment
+
+    run = args.run
+    for opt, dest in (("--x", "x"), ("--tally", "tally")):
+        if getattr(args, dest, None) is not None:
+            raise ValueError(f"{opt} is for a profile; --angles dumps the stored bins of the direction_by_position "
+                             "tally")
+    if res.tallies.direction_by_position is None:
+        raise ValueError(f"--angles: run {run} has no direction_by_position tally (trace it with --angles NMU,NPHI); "
+                         f"it has {', '.join(res.tallies.active()) or 'only the total'}")
+    a = res.angles(order, side)
+    fmt = getattr(args, "format", None) or "csv"
+    slab = {} if res.geometry.kind == "halfspace" else {"geometry": res.geometry.to_dict(), "side": side}
+    bins = angles_provenance(res)
+    mu_c = 0.5 * (a.mu_edges[1:] + a.mu_edges[:-1])
+    phi_c = 0.5 * (a.phi_edges[1:] + a.phi_edges[:-1])
+    output = getattr(args, "output", None)
+    if fmt == "csv":
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow([a.position, "mu_o", "phi_o", "value", "value_stderr", "heavy_tail"])
+        for k, p in enumerate(a.position_centres):
+            for i, mu in enumerate(mu_c):
+                for j, phi in enumerate(phi_c):
+                    w.writerow([repr(float(p)), repr(float(mu)), repr(float(phi)), repr(float(a.value[k, i, j])),
+                                repr(float(a.stderr[k, i, j])), int(a.heavy_tail[k, i, j])])
+        provenance = {"command": "profile mc --angles", "model": "mc", "values": ANGLES_VALUES, "bins": bins,
+                      "points": "bin centres", "medium": res.medium.as_dict(), "theta_i": float(res.theta_i), **slab,
+                      "order": order,
+                      "run": {"file": str(run), "photons": res.photons, "seed": res.seed, "partial": res.partial}}
+        comment = None
+        if getattr(args, "comments", False):
+            words = " ".join(f"{'bins' if k == 'tally' else k}={v}" for k, v in bins.items())
+            comment = profile_comment("profile mc --angles", f"bin averages per unit mu_o per unit phi_o; {words}",
+                                      res.medium, res.theta_i, res.geometry, side)
+        elif output is None and out is None:
+            print("bssrdf-ref: note: the values are bin averages of Rd per unit cos(theta_o) per unit phi_o at the "
+                  "bin centres given; the CSV does not say so: --output FILE says it in FILE.json, --comments on a "
+                  "'#' line", file=sys.stderr)
+        write_csv_output(buf.getvalue(), output, provenance, comment, out)
+        return 0
+
+    def js(v):  # JSON has no NaN: a missing standard error (a 1-batch partial run) becomes null
+        return np.where(np.isfinite(v), v, None).tolist()
+
+    doc = {"model": "mc", "medium": res.medium.as_dict(), "theta_i": res.theta_i, **slab, "values": ANGLES_VALUES,
+           "bins": bins, "position": a.position, "position_edges": a.position_edges.tolist(),
+           "mu_edges": a.mu_edges.tolist(), "phi_edges": a.phi_edges.tolist(), "value": js(a.value),
+           "value_stderr": js(a.stderr), "heavy_tail": a.heavy_tail.tolist(), "order": order,
+           "photons": res.photons, "seed": res.seed, "partial": res.partial, "run": str(run)}
+    write_output(json.dumps(doc, indent=1) + "\n", output, out)
     return 0
