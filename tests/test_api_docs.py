@@ -41,7 +41,7 @@ OBJECTS = [
     "bssrdf_ref.models.get_model",
     "montecarlo.simulate", "montecarlo.Result", "montecarlo.Target", "montecarlo.TallySpec",
     "montecarlo.PlaneNEE", "montecarlo.PlaneStrip", "montecarlo.PlaneSector", "montecarlo.Radial", "montecarlo.Map2D",
-    "montecarlo.DirectionHist", "montecarlo.UniformGrid",
+    "montecarlo.DirectionHist", "montecarlo.DirectionByPosition", "montecarlo.ExitAngles", "montecarlo.UniformGrid",
     "montecarlo.variance.Splitting", "montecarlo.variance.AdjointWindows", "montecarlo.variance.PilotWindows",
     "montecarlo.variance.DwivediWalk", "montecarlo.variance.StoredWindows", "montecarlo.variance.WeightWindows",
     "profiles.load", "profiles.scene", "profiles.scenes", "profiles.compare", "profiles.compare_model",
