@@ -74,9 +74,9 @@ EPS = 1e-7
 #: Gauss-Legendre order per area panel
 AREA_ORDER = 6
 #: panels per area axis
-AREA_PANELS = 10
+AREA_PANELS = 16
 #: Gauss-Legendre order per depth piece
-DEPTH_ORDER = 8
+DEPTH_ORDER = 16
 
 _MAX_BREAKS = 512
 
@@ -195,20 +195,30 @@ def _point_directions(x, y, wt, s, c, sigma_t, g, eta, mu_c, a_tir, m_in, phi_br
     fresnel = eta != 1.0
     iso = g == 0.0
     n = xg.shape[0]
+    # under total internal reflection T21 ~ sqrt(u - u_lo) near the start: every piece of the first
+    # panel is integrated in v = sqrt(u - u_lo)
+    u_first = min(math.log(eu_lo + de_h), u_lo + w1_max, u_hi) if tir else u_lo
     u = u_lo
     ib = 0
-    first = True
     while u < u_hi:
-        sqrt_map = first and tir
-        u_next = math.log(math.exp(u) + de_h)
-        u_next = min(u_next, u + (w1_max if sqrt_map else w_max), u_hi)
+        sqrt_map = u < u_first
+        if sqrt_map:
+            u_next = u_first
+        else:
+            u_next = min(math.log(math.exp(u) + de_h), u + w_max, u_hi)
         while ib < nb and br[ib] <= u:
             ib += 1
         if ib < nb and br[ib] < u_next:
             u_next = br[ib]
         width = u_next - u
         # the piece lies in one direction bin: find it at an interior point
-        um = u + (0.25 if sqrt_map else 0.5) * width
+        if sqrt_map:
+            va = math.sqrt(u - u_lo)
+            vw = math.sqrt(u_next - u_lo) - va
+            vm = va + 0.5 * vw
+            um = u_lo + vm * vm
+        else:
+            um = u + 0.5 * width
         eum = math.exp(um)
         tm = t_star + 0.5 * h * (eum - 1.0 / eum)
         dm = 0.5 * h * (eum + 1.0 / eum)
@@ -228,12 +238,12 @@ def _point_directions(x, y, wt, s, c, sigma_t, g, eta, mu_c, a_tir, m_in, phi_br
         if i >= 0 and (j >= 0 or jm >= 0):
             acc = 0.0
             for q in range(n):
-                v = 0.5 * (xg[q] + 1.0)
                 if sqrt_map:
-                    uu = u + width * v * v
-                    wq = width * v * wg[q]
+                    vv = va + 0.5 * vw * (xg[q] + 1.0)
+                    uu = u_lo + vv * vv
+                    wq = vw * vv * wg[q]  # du = 2 v dv, dv = vw/2 per unit of the rule
                 else:
-                    uu = u + width * v
+                    uu = u + 0.5 * width * (xg[q] + 1.0)
                     wq = 0.5 * width * wg[q]
                 eu = math.exp(uu)
                 ieu = 1.0 / eu
@@ -251,7 +261,6 @@ def _point_directions(x, y, wt, s, c, sigma_t, g, eta, mu_c, a_tir, m_in, phi_br
                 out[i, j] += wt * acc
             if jm >= 0:
                 out[i, jm] += wt * acc
-        first = False
         u = u_next
 
 
@@ -270,9 +279,13 @@ def _plane_kernel(x_nodes, x_wts, half_w, y_frac, yg, ywg, ray_tans, s, c, sigma
             if wx == 0.0:
                 continue
             x = x_nodes[k, ix]
-            ne = 0
-            for q in range(ny):
-                yedges[ne] = y_frac[q] * half_w
+            # y panels geometric from EPS w/2, or from |x|/100 where that is smaller (the 1/r corner)
+            lo = min(y_frac[1], 0.01 * abs(x) / half_w)
+            yedges[0] = 0.0
+            on_ray[0] = False
+            ne = 1
+            for q in range(1, ny):
+                yedges[ne] = half_w * math.exp(math.log(lo) * (ny - 1 - q) / (ny - 2)) if ny > 2 else half_w
                 on_ray[ne] = False
                 ne += 1
             for tn in ray_tans:  # the rays through the entry point where the direction bins jump or kink
@@ -377,8 +390,9 @@ def _kink_angles(s: float, c: float, mu_start: float, m_in: np.ndarray, phi_brea
             out.append(math.atan2(sm * math.sin(e), sm * math.cos(e) + m * s / c))
     for m in m_in[m_in > c]:
         out.append(math.atan2(c * math.sqrt(1.0 - m * m), math.sqrt(m * m - c * c)))
-    psi = np.unique(np.array(out, dtype=np.float64))
-    return psi[(psi > 0.0) & (psi < math.pi)]
+    psi = np.sort(np.array(out, dtype=np.float64))
+    psi = psi[(psi > 0.0) & (psi < math.pi)]
+    return psi[np.concatenate([[True], np.diff(psi) > 1e-13])] if psi.size else psi
 
 
 def _check_edges(mu_edges, phi_edges):
