@@ -41,8 +41,9 @@ node the y panels are also split on the rays y = x tan e through the entry point
 direction edge e: the direction jumps across these at normal incidence (φo = atan2(y, x) for
 every depth) and the first piece's direction does at η = 1. Tensor Gauss-Legendre of order
 ``area_order`` on ``area_panels`` panels per axis. Radial annuli [r0, r1] (normal incidence
-only) integrate r over ``area_panels`` uniform panels; there every depth leaves radially, so the
-annulus's light spreads evenly over φo: each φ bin gets the same density.
+only) integrate r over ``area_panels`` geometric panels (from EPS r1 where r0 = 0: r Rd1 has an
+r log r term there); every depth leaves radially, so an annulus's light spreads evenly over φo
+and each φ bin gets the same density.
 Measured accuracy is in the tests (doubling the area panels and the depth order).
 
 References
@@ -440,6 +441,8 @@ def single_scattering_angles(medium: Medium, theta_i: float, bins, mu_edges, phi
     >>> v.shape, bool(np.allclose(v[..., 0], v[..., 1]))
     ((1, 2, 2), True)
     """
+    if not isinstance(bins, (PlaneBins, RadialBins)):
+        raise ValueError(f"bins must be PlaneBins or RadialBins; got {type(bins).__name__}")
     theta_i = check_theta_i(theta_i)
     mu, ph = _check_edges(mu_edges, phi_edges)
     for name, v in (("area_order", area_order), ("area_panels", area_panels), ("depth_order", depth_order)):
@@ -467,7 +470,7 @@ def single_scattering_angles(medium: Medium, theta_i: float, bins, mu_edges, phi
         e = bins.r_edges
         rn, rw = [], []
         for r0, r1 in zip(e[:-1], e[1:]):
-            pe = np.linspace(r0, r1, area_panels + 1)
+            pe = _graded(r0, r1, area_panels)  # geometric: r Rd1 has an r log r term at the entry point
             nodes = (pe[:-1, None] + np.diff(pe)[:, None] * ag).ravel()
             rn.append(nodes)
             rw.append((np.diff(pe)[:, None] * aw).ravel() * 2.0 * math.pi * nodes)
