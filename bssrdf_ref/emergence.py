@@ -114,10 +114,18 @@ def diffuse_shape(mu_edges, phi_edges, eta: float) -> np.ndarray:
     def f(m):
         return float(fresnel_transmittance(m, eta)) * m
 
+    def g(v):  # f in v = sqrt(μ - kink): smooth where 1 - F_r ~ sqrt(μ - kink)
+        return f(kink + v * v) * 2.0 * v
+
     vals = []
     for a, b in zip(mu[:-1], mu[1:]):
-        pts = [kink] if kink is not None and a < kink < b else None
-        v, _ = integrate.quad(f, a, b, points=pts, epsabs=0.0, epsrel=1e-12, limit=200)
+        if kink is None:
+            v, _ = integrate.quad(f, a, b, epsabs=0.0, epsrel=1e-12, limit=200)
+        elif b <= kink:
+            v = 0.0
+        else:
+            v, _ = integrate.quad(g, math.sqrt(max(a - kink, 0.0)), math.sqrt(b - kink), epsabs=0.0, epsrel=1e-12,
+                                  limit=200)
         vals.append(v)
     norm = math.pi * sw_normalization(eta)  # c = 2 ∫_0^1 (1 - F_r) μ dμ, so 2π ∫ (1 - F_r) μ dμ = π c
     per_mu = np.array(vals) / (norm * np.diff(mu))
