@@ -36,7 +36,8 @@ Area quadrature
 Rd1(x, y) = Rd1(x, -y) with φo -> -φo, so each (x, y >= 0) node adds to the bin of φo and to the
 bin of -φo. A plane bin [x0, x1] × [-w/2, w/2] is split at x = 0 when it straddles the entry
 point; its x panels are geometric in |x| (from ``EPS`` |x1| where an edge is 0, the 1/r corner),
-its y panels geometric in y from ``EPS`` w/2 (the ridge of width ~ c|x| on y = 0), and for each x
+its y panels geometric in y from ``EPS`` w/2 (the ridge of width ~ c|x| on y = 0), no panel wider
+than ``MAX_WIDTH`` mean free paths (the exponential tail of a wide bin), and for each x
 node the y panels are also split on the rays y = x tan e through the entry point for every
 direction edge e: the direction jumps across these at normal incidence (φo = atan2(y, x) for
 every depth) and the first piece's direction does at η = 1. Tensor Gauss-Legendre of order
@@ -68,10 +69,12 @@ from .first_order import (_DE, _INV_4PI, _L, _W, _W1, R_FLOOR, _clamp_point, _ga
                           _t21_inside)
 
 __all__ = ["PlaneBins", "RadialBins", "single_scattering_angles", "inside_cosine", "EPS", "AREA_ORDER",
-           "AREA_PANELS", "DEPTH_ORDER"]
+           "AREA_PANELS", "DEPTH_ORDER", "MAX_WIDTH"]
 
 #: smallest panel of a graded area axis, as a fraction of the axis length (the 1/r corner, the ridge)
 EPS = 1e-7
+#: widest area panel, in mean free paths 1/σt (wide bins' exponential tails)
+MAX_WIDTH = 2.0
 #: Gauss-Legendre order per area panel
 AREA_ORDER = 6
 #: panels per area axis
@@ -272,21 +275,29 @@ def _plane_kernel(x_nodes, x_wts, half_w, y_frac, yg, ywg, ray_tans, s, c, sigma
     a_tir = c * c - mu_c * mu_c
     buf = np.empty(_MAX_BREAKS)
     ny = y_frac.shape[0]
-    yedges = np.empty(ny + ray_tans.shape[0])
-    on_ray = np.zeros(ny + ray_tans.shape[0], dtype=np.bool_)
+    yedges = np.empty(ny + ray_tans.shape[0] + 64)
+    on_ray = np.zeros(ny + ray_tans.shape[0] + 64, dtype=np.bool_)
     for k in range(x_nodes.shape[0]):
         for ix in range(x_nodes.shape[1]):
             wx = x_wts[k, ix]
             if wx == 0.0:
                 continue
             x = x_nodes[k, ix]
-            # y panels geometric from EPS w/2, or from |x|/100 where that is smaller (the 1/r corner)
-            lo = min(y_frac[1], 0.01 * abs(x) / half_w)
+            # y panels: the bin's (geometric from EPS w/2), and below them, where |x|/100 is smaller,
+            # more geometric ones from |x|/100 (the 1/r corner at the entry point)
             yedges[0] = 0.0
             on_ray[0] = False
             ne = 1
+            lo = 0.01 * abs(x)
+            first = y_frac[1] * half_w
+            if 0.0 < lo < first:
+                n_extra = int(math.ceil(math.log(first / lo) / math.log(4.0)))
+                for q in range(n_extra):
+                    yedges[ne] = lo * (first / lo) ** (q / n_extra)
+                    on_ray[ne] = False
+                    ne += 1
             for q in range(1, ny):
-                yedges[ne] = half_w * math.exp(math.log(lo) * (ny - 1 - q) / (ny - 2)) if ny > 2 else half_w
+                yedges[ne] = y_frac[q] * half_w
                 on_ray[ne] = False
                 ne += 1
             for tn in ray_tans:  # the rays through the entry point where the direction bins jump or kink
@@ -334,14 +345,20 @@ def _radial_kernel(r_nodes, r_wts, c, sigma_t, g, eta, r_floor, m_in, mu_edges, 
     return out
 
 
-def _graded(a: float, b: float, n: int) -> np.ndarray:
-    """Panel edges on [a, b] (0 <= a < b): geometric from a, or from EPS b when a = 0."""
+def _graded(a: float, b: float, n: int, max_width: float = math.inf) -> np.ndarray:
+    """Panel edges on [a, b] (0 <= a < b): geometric from a, or from EPS b when a = 0; panels
+    wider than ``max_width`` cut in equal parts (the exponential tail of a wide bin)."""
     if a == 0.0:
-        return np.concatenate([[0.0], b * np.geomspace(EPS, 1.0, n)])
-    return np.geomspace(a, b, n + 1)
+        e = np.concatenate([[0.0], b * np.geomspace(EPS, 1.0, n)])
+    else:
+        e = np.geomspace(a, b, n + 1)
+    parts = np.maximum(1, np.ceil(np.diff(e) / max_width)).astype(int)
+    if np.all(parts == 1):
+        return e
+    return np.concatenate([np.linspace(lo, hi, k + 1)[:-1] for lo, hi, k in zip(e[:-1], e[1:], parts)] + [e[-1:]])
 
 
-def _x_nodes(x_edges: np.ndarray, x_breaks: np.ndarray, panels: int, order: int):
+def _x_nodes(x_edges: np.ndarray, x_breaks: np.ndarray, panels: int, order: int, max_width: float):
     """Gauss nodes and weights per plane bin on graded panels (a bin straddling 0 split there), also
     split at ``x_breaks`` (where a kink ray leaves the strip), the panels next to those smoothstep-mapped."""
     xg, wg = _gauss_legendre(order)
@@ -349,11 +366,12 @@ def _x_nodes(x_edges: np.ndarray, x_breaks: np.ndarray, panels: int, order: int)
     rows = []
     for x0, x1 in zip(x_edges[:-1], x_edges[1:]):
         if x0 < 0.0 < x1:
-            graded = np.concatenate([(-_graded(0.0, -x0, panels))[::-1], _graded(0.0, x1, panels)[1:]])
+            graded = np.concatenate([(-_graded(0.0, -x0, panels, max_width))[::-1],
+                                     _graded(0.0, x1, panels, max_width)[1:]])
         elif x1 <= 0.0:
-            graded = (-_graded(-x1, -x0, panels))[::-1]
+            graded = (-_graded(-x1, -x0, panels, max_width))[::-1]
         else:
-            graded = _graded(x0, x1, panels)
+            graded = _graded(x0, x1, panels, max_width)
         inner = x_breaks[(x_breaks > x0) & (x_breaks < x1)]
         e = np.concatenate([graded, inner])
         brk = np.concatenate([np.zeros(graded.size, bool), np.ones(inner.size, bool)])
@@ -462,6 +480,7 @@ def single_scattering_angles(medium: Medium, theta_i: float, bins, mu_edges, phi
     xg, wg = _gauss_legendre(depth_order)
     r_floor = R_FLOOR / medium.sigma_t
     dmu, dphi = np.diff(mu), np.diff(ph)
+    max_width = MAX_WIDTH / medium.sigma_t
     if isinstance(bins, RadialBins):
         if theta_i != 0.0:
             raise ValueError(f"radial bins need normal incidence (theta_i = 0); got theta_i = {theta_i:g}")
@@ -470,7 +489,7 @@ def single_scattering_angles(medium: Medium, theta_i: float, bins, mu_edges, phi
         e = bins.r_edges
         rn, rw = [], []
         for r0, r1 in zip(e[:-1], e[1:]):
-            pe = _graded(r0, r1, area_panels)  # geometric: r Rd1 has an r log r term at the entry point
+            pe = _graded(r0, r1, area_panels, max_width)  # geometric: r Rd1 has an r log r term at the entry point
             nodes = (pe[:-1, None] + np.diff(pe)[:, None] * ag).ravel()
             rn.append(nodes)
             rw.append((np.diff(pe)[:, None] * aw).ravel() * 2.0 * math.pi * nodes)
@@ -486,10 +505,10 @@ def single_scattering_angles(medium: Medium, theta_i: float, bins, mu_edges, phi
         psi = _kink_angles(s, c, mu_c, m_in, brk)
         psi = psi[np.abs(psi - 0.5 * math.pi) > 1e-12]
         ray_tans = np.tan(psi)
-        xn, xw = _x_nodes(bins.x_edges, 0.5 * bins.width / ray_tans, area_panels, area_order)
+        xn, xw = _x_nodes(bins.x_edges, 0.5 * bins.width / ray_tans, area_panels, area_order, max_width)
         yg, ywg = _gauss_legendre(area_order)
         yg, ywg = 0.5 * (yg + 1.0), 0.5 * ywg
-        y_frac = _graded(0.0, 1.0, area_panels)
+        y_frac = _graded(0.0, 1.0, area_panels, max_width / (0.5 * bins.width))
         _plane_kernel(xn, xw, 0.5 * bins.width, y_frac, yg, ywg, ray_tans, s, c, medium.sigma_t, medium.g, eta,
                       r_floor, m_in, brk, mu, ph, xg, wg, _W, _W1, _DE, _L, out)
         out /= (bins.areas[:, None, None] * dmu[None, :, None] * dphi[None, None, :])

@@ -104,20 +104,27 @@ def test_plane_covering_bins_hold_the_direction_space_total(theta_i, eta, g):
         assert want[:, 3].sum() > want[:, 0].sum()
 
 
-@pytest.mark.parametrize("theta_i, eta, g", [(60.0, 1.3, 0.8), (80.0, 1.0, 0.0), (0.0, 1.3, 0.0)])
-def test_doubling_the_quadrature_changes_no_bin_beyond_1e_6(theta_i, eta, g):
+def largest_change_on_doubling(theta_i, eta, g, x_edges):
+    """Largest change of a bin (× Δμ Δφ) when the area panels and the depth order are doubled, as a
+    fraction of its position bin's total."""
     m = medium(eta, g)
-    bins = PlaneBins(X_EDGES, 0.5)
+    bins = PlaneBins(x_edges, 0.5)
     v = single_scattering_angles(m, theta_i, bins, MU, PHI)
     v2 = single_scattering_angles(m, theta_i, bins, MU, PHI, area_panels=32, depth_order=32)
-    change = np.max(np.abs(v2 - v) * W, axis=(1, 2)) / totals(v2)
-    assert change.max() < 1e-6
+    return np.max(np.abs(v2 - v) * W, axis=(1, 2)) / totals(v2)
+
+
+@pytest.mark.parametrize("theta_i, eta, g", [(60.0, 1.3, 0.8), (80.0, 1.0, 0.0), (0.0, 1.3, 0.0)])
+def test_doubling_the_quadrature_changes_no_bin_beyond_1e_6(theta_i, eta, g):
+    # the bins at and next to the entry point, where the 1/r corner and every kink ray meet
+    assert largest_change_on_doubling(theta_i, eta, g, [-0.25, 0.25, 1.0]).max() < 1e-6
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("theta_i, eta, g", SCENES)
 def test_doubling_the_quadrature_every_scene(theta_i, eta, g):
-    test_doubling_the_quadrature_changes_no_bin_beyond_1e_6(theta_i, eta, g)
+    # measured: largest change 5.4e-7 (80°, η = 1.3), most scenes below 1e-7
+    assert largest_change_on_doubling(theta_i, eta, g, X_EDGES).max() < 1e-6
 
 
 @pytest.mark.parametrize("eta", [1.0, 1.3])
