@@ -27,25 +27,33 @@ two when m > c (μ along the beam rises to its maximum at t = r²/(s x), then fa
 φo = e (0 < e < π, y > 0)  <=>  t = (x - y cot e)/s: one root, φo rising from atan2(y, x) at
 t = 0 to π as t -> ∞. The depth integral is split at every such root beyond t_lo and each piece
 (inside one direction bin, identified at its midpoint) gets the panels and the sinh substitution
-of the single-scattering kernel (first piece square-root mapped under total internal reflection,
-where T21 ~ sqrt(μ - μc)). Light past the critical angle (μ < μc) is cut by t_lo and never
-leaves; at η = 1 nothing is cut (μc = 0, T21 = 1).
+of the single-scattering kernel; under total internal reflection every piece of the first panel
+is integrated in sqrt(u - u_lo), since T21 ~ sqrt(μ - μc) at t_lo. Light past the critical angle
+(μ < μc) is cut by t_lo and never leaves; at η = 1 nothing is cut (μc = 0, T21 = 1).
 
 Area quadrature
 ---------------
 Rd1(x, y) = Rd1(x, -y) with φo -> -φo, so each (x, y >= 0) node adds to the bin of φo and to the
-bin of -φo. A plane bin [x0, x1] × [-w/2, w/2] is split at x = 0 when it straddles the entry
-point; its x panels are geometric in |x| (from ``EPS`` |x1| where an edge is 0, the 1/r corner),
-its y panels geometric in y from ``EPS`` w/2 (the ridge of width ~ c|x| on y = 0), no panel wider
-than ``MAX_WIDTH`` mean free paths (the exponential tail of a wide bin), and for each x
-node the y panels are also split on the rays y = x tan e through the entry point for every
-direction edge e: the direction jumps across these at normal incidence (φo = atan2(y, x) for
-every depth) and the first piece's direction does at η = 1. Tensor Gauss-Legendre of order
+bin of -φo. Every crossing depth scales with r, so the path of (μ, φo) along the beam depends on
+the polar angle ψ of (x, y) alone, and a direction bin's exitance jumps or kinks only across rays
+through the entry point (``_kink_angles``): where the path meets a corner (m, e) of the bin
+grid (m = μc included: the first light that leaves) and where two crossings of an edge m > c
+merge (a square-root edge). A plane bin [x0, x1] × [-w/2, w/2] is split at x = 0 when it
+straddles the entry point; its x panels are geometric in |x| (from ``EPS`` |x1| where an edge is
+0: the 1/r corner), its y panels geometric from ``EPS`` w/2 (the ridge of width ~ c|x| on
+y = 0; more below |x|/100), no panel wider than ``MAX_WIDTH`` mean free paths (a wide bin's
+exponential tail). For each x node the y panels are split where the rays cross, and the x panels
+where the rays leave the strip; the panels next to such a split are mapped by the smoothstep
+3v² - 2v³, which makes a one-sided kink or square root smooth. Tensor Gauss-Legendre of order
 ``area_order`` on ``area_panels`` panels per axis. Radial annuli [r0, r1] (normal incidence
 only) integrate r over ``area_panels`` geometric panels (from EPS r1 where r0 = 0: r Rd1 has an
 r log r term there); every depth leaves radially, so an annulus's light spreads evenly over φo
 and each φ bin gets the same density.
-Measured accuracy is in the tests (doubling the area panels and the depth order).
+
+Accuracy (tests/models/test_single_scattering_angles.py): summed over direction bins, the
+project's bin average of Rd1 to 1e-6; doubling the area panels and the depth order changes no
+bin by more than 1e-6 of its position bin's total; over bins covering the plane, each direction
+bin's total within 5e-6 of the direction-space closed form.
 
 References
 ----------
