@@ -4,13 +4,13 @@ distances (bssrdf_ref.emergence).
 
 The grid: 33 plane-of-incidence bins of 0.5 x 0.5 over x in [-8.25, 8.25] (or 33 annuli of
 0.25 over r in [0, 8.25] at normal incidence), 10 μo bins, 12 φo bins; σs = 1, σa = 0.01,
-g in {0, 0.8}, θi in {0, 45, 80} degrees, η in {1, 1.3}. Printed: seconds per grid, bin values
+g = 0.8, θi in {0, 45, 80} degrees, η in {1, 1.3}. Printed: seconds per grid, bin values
 per second (33 x 10 x 12 = 3960 per grid), and the same grid with the quadrature doubled (the
 refinement the tests use). For scale, the exitance bin averages of the same 33 position bins
 by profiles.bin_average (Rd only, rtol 1e-6). Then the L1 distances with a 400-draw bootstrap.
 One numba thread, best of ``--repeats``, after compilation.
 
-    python benchmarks/bench_emergence.py [--repeats 3]
+    python benchmarks/bench_emergence.py [--repeats 2]
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def best_time(fn, repeats: int):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=2)
     args = ap.parse_args()
     from profiles.bin_average import bin_averages
 
@@ -56,7 +56,7 @@ def main() -> None:
     print(f"machine: {platform.machine()} {platform.processor() or ''} cores={os.cpu_count()} "
           f"python={platform.python_version()} numpy={np.__version__}; one thread")
     print(f"{'scene':28s} {'s/grid':>8s} {'values/s':>10s} {'s doubled':>10s} {'Rd bin avg s':>13s}")
-    for g in (0.0, 0.8):
+    for g in (0.8,):
         for eta in (1.0, 1.3):
             m = Medium(sigma_s=1.0, sigma_a=0.01, g=g, eta=eta)
             for theta, bins in ((0.0, radial), (0.0, plane), (45.0, plane), (80.0, plane)):
