@@ -35,6 +35,7 @@ Pharr, Jakob, Humphreys, *Physically Based Rendering*, 3rd ed. 2016, §11.4 and 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -104,10 +105,18 @@ def diffuse_shape(mu_edges, phi_edges, eta: float) -> np.ndarray:
     >>> [round(float(v) * math.pi, 12) for v in q[:, 0]]
     [0.25, 0.75]
     """
+    mu, ph = _check_edges(mu_edges, phi_edges)
+    per_mu = _diffuse_per_mu(tuple(mu.tolist()), _check_eta(eta))
+    return np.repeat(np.array(per_mu)[:, None], ph.size - 1, axis=1)
+
+
+@functools.lru_cache(maxsize=64)
+def _diffuse_per_mu(mu_edges: tuple, eta: float) -> tuple:
+    """The μo bin averages of q (flat in φo) for :func:`diffuse_shape`, kept per (edges, η): a report
+    asks for the same few binnings many times."""
     from scipy import integrate
 
-    mu, ph = _check_edges(mu_edges, phi_edges)
-    eta = _check_eta(eta)
+    mu = np.array(mu_edges)
     # for η < 1 light from outside is totally reflected below the critical cosine: a kink there
     kink = math.sqrt(1.0 - eta * eta) if eta < 1.0 else None
 
@@ -128,8 +137,7 @@ def diffuse_shape(mu_edges, phi_edges, eta: float) -> np.ndarray:
                                   limit=200)
         vals.append(v)
     norm = math.pi * sw_normalization(eta)  # c = 2 ∫_0^1 (1 - F_r) μ dμ, so 2π ∫ (1 - F_r) μ dμ = π c
-    per_mu = np.array(vals) / (norm * np.diff(mu))
-    return np.repeat(per_mu[:, None], ph.size - 1, axis=1)
+    return tuple((np.array(vals) / (norm * np.diff(mu))).tolist())
 
 
 @dataclass(frozen=True)
@@ -204,9 +212,8 @@ def l1_to_diffuse(values, stderr, mu_edges, phi_edges, eta: float, n_boot: int =
     q = q / np.sum(q * w)
     d = _l1(v, w, q)
     rng = np.random.default_rng(seed)
-    draws = np.empty((int(n_boot), v.shape[0]))
-    for b in range(int(n_boot)):
-        draws[b] = _l1(v + se * rng.standard_normal(v.shape), w, q)
+    # all draws at once: the same normal deviates, in the same order, as one draw of v.shape after another
+    draws = _l1(v[None] + se[None] * rng.standard_normal((int(n_boot),) + v.shape), w, q)
     return L1Distance(distance=d, stderr=np.std(draws, axis=0, ddof=1), bias=np.mean(draws, axis=0) - d,
                       draws=draws)
 
@@ -258,6 +265,28 @@ def _beyond(r, d, tol):
     return float(rs[k] + f * (rs[k + 1] - rs[k])), "crossing"
 
 
+def _beyond_draws(r, draws, tol) -> np.ndarray:
+    """:func:`_beyond`'s distance for every row of ``draws`` (n_boot, n_pos) at once."""
+    rs, inv = np.unique(r, return_inverse=True)
+    dm = np.full((draws.shape[0], rs.size), -np.inf)
+    np.maximum.at(dm, (slice(None), inv), np.where(np.isfinite(draws), draws, -np.inf))
+    present = np.isfinite(dm)
+    fail = present & (dm > tol)
+    idx = np.arange(rs.size)
+    k = np.where(fail, idx, -1).max(axis=1)  # the farthest failing position, -1 for none
+    last = np.where(present, idx, -1).max(axis=1)
+    first = np.where(present, idx, rs.size).min(axis=1)
+    nxt = np.where(present & (idx > k[:, None]), idx, rs.size).min(axis=1)  # the next position measured
+    rows = np.arange(draws.shape[0])
+    kk, nn = np.clip(k, 0, rs.size - 1), np.clip(nxt, 0, rs.size - 1)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # rows the np.where below replace
+        f = (dm[rows, kk] - tol) / (dm[rows, kk] - dm[rows, nn])
+        out = rs[kk] + f * (rs[nn] - rs[kk])
+    out = np.where(k < 0, rs[np.clip(first, 0, rs.size - 1)], out)
+    out = np.where((k >= 0) & (k == last), math.inf, out)
+    return np.where(last < 0, math.nan, out)
+
+
 def diffuse_beyond(distances, l1: L1Distance, tolerance: float = TOLERANCE) -> DiffuseBeyond:
     """Smallest distance from the entry point beyond which every position bin's L1 distance is
     within ``tolerance``.
@@ -283,7 +312,7 @@ def diffuse_beyond(distances, l1: L1Distance, tolerance: float = TOLERANCE) -> D
     if r.shape != l1.distance.shape or np.any(~np.isfinite(r)) or np.any(r < 0):
         raise ValueError(f"distances must be finite, >= 0, one per position bin ({l1.distance.shape[0]})")
     dist, status = _beyond(r, l1.distance, tol)
-    boot = np.array([_beyond(r, dr, tol)[0] for dr in l1.draws])
+    boot = _beyond_draws(r, np.asarray(l1.draws, dtype=np.float64), tol)
     never = float(np.mean(np.isinf(boot)))
     fin = boot[np.isfinite(boot)]
     se = float(np.std(fin, ddof=1)) if fin.size > 1 else math.nan

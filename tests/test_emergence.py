@@ -170,3 +170,38 @@ def test_diffuse_beyond_rejects_bad_input():
         diffuse_beyond([0.5, -1.0], exact([0.1, 0.1]))
     with pytest.raises(ValueError, match="tolerance"):
         diffuse_beyond([0.5, 1.0], exact([0.1, 0.1]), tolerance=0.0)
+
+
+def test_diffuse_beyond_over_the_draws_at_once_is_the_one_by_one_answer():
+    """The vectorised bootstrap construction gives what the scalar one gives per draw: gaps (NaN),
+    both sides at one distance, every position failing, none failing, no light."""
+    from bssrdf_ref.emergence import _beyond, _beyond_draws
+
+    rng = np.random.default_rng(5)
+    r = np.abs(np.arange(-6, 7) * 0.5)
+    d = np.exp(-r)[None] * rng.uniform(0.02, 0.6, (300, r.size))
+    d[rng.uniform(size=d.shape) < 0.15] = np.nan
+    d[0] = 0.5  # never
+    d[1] = 0.01  # everywhere
+    d[2] = np.nan  # no light
+    d[3, :-1] = np.nan  # one position only
+    want = np.array([_beyond(r, row, 0.05)[0] for row in d])
+    got = _beyond_draws(r, d, 0.05)
+    assert np.array_equal(np.isnan(got), np.isnan(want)) and np.array_equal(np.isinf(got), np.isinf(want))
+    ok = np.isfinite(want)
+    assert np.allclose(got[ok], want[ok], rtol=1e-12, atol=0)
+
+
+def test_l1_bootstrap_draws_are_the_one_by_one_draws():
+    """All draws at once use the generator's deviates in the order of one draw after another."""
+    rng = np.random.default_rng(9)
+    v = rng.uniform(0.5, 1.5, (4, MU.size - 1, PHI.size - 1))
+    se = 0.1 * v
+    got = l1_to_diffuse(v, se, MU, PHI, 1.3, n_boot=20, seed=3)
+    q = diffuse_shape(MU, PHI, 1.3)
+    q = q / np.sum(q * W)
+    g = np.random.default_rng(3)
+    for b in range(20):
+        p = v + se * g.standard_normal(v.shape)
+        p = p / np.einsum("kij,ij->k", p, W)[:, None, None]
+        assert np.allclose(got.draws[b], np.einsum("kij,ij->k", np.abs(p - q), W), rtol=1e-12)
