@@ -15,13 +15,15 @@ Figure families (``--only`` takes a family or a figure name):
   tracer (:mod:`reports.render`);
 - ``ground-truth``: each stored reference against its precision target (:mod:`reports.ground_truth`);
 - ``slab``: the slab atlas, where each model stops holding as a slab thins: totals and RMS profile
-  errors against τ, the thresholds, the deficit laws (:mod:`reports.slab_atlas`, :mod:`reports.slab_figures`).
+  errors against τ, the thresholds, the deficit laws (:mod:`reports.slab_atlas`, :mod:`reports.slab_figures`);
+- ``emergence``: where emerging light is diffuse on the stability grid, from the stored angular runs,
+  and what pbrt's S_w adds to each model's error (:mod:`reports.emergence`, :mod:`reports.emergence_figures`).
 
 Examples
 --------
 >>> from reports import FAMILIES
 >>> list(FAMILIES)
-['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth', 'slab']
+['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth', 'slab', 'emergence']
 """
 
 from __future__ import annotations
@@ -44,11 +46,12 @@ FAMILIES = {
     "render": "Rendering a lit disk: the slides' estimator, rejection control, and the models' images",
     "ground-truth": "Ground truth: each stored reference against its precision target",
     "slab": "Slab atlas: where each model stops holding as a slab thins",
+    "emergence": "Where emerging light is diffuse, and what S_w adds to each model's radiance",
 }
 
 
 def _figure_names() -> dict[str, str]:
-    from . import accuracy_speed, ground_truth, paper_profiles, render, slab_atlas
+    from . import accuracy_speed, emergence_figures, ground_truth, paper_profiles, render, slab_atlas
 
     names = {paper_profiles.figure_name(t, e): "paper" for t, e, _ in paper_profiles.CASES}
     names[ground_truth.FIGURE] = "ground-truth"
@@ -57,6 +60,7 @@ def _figure_names() -> dict[str, str]:
     names.update({"stability-maps": "stability", "appearance-swatches": "appearance", "appearance-glow": "appearance",
                   "summary-table": "summary"})
     names.update({n: "slab" for n in slab_atlas.FIGURES})
+    names.update({n: "emergence" for n in emergence_figures.FIGURES})
     return names
 
 
@@ -81,7 +85,7 @@ def _scenes_for(family: str) -> list[str]:
     if family == "accuracy-speed":
         return sorted({n for r in accuracy_speed.REGIMES for n in accuracy_speed.regime_scenes(r)},
                       key=profiles.scene_names().index)
-    if family == "stability":
+    if family in ("stability", "emergence"):  # the emergence family's model curves: on the map references
         return stability_maps.map_scenes()
     if family == "appearance":
         return appearance.appearance_scenes()
@@ -191,7 +195,8 @@ EVALUATION_FREE = ("render", "ground-truth")
 #: the families by their work on a fresh clone, the largest first (the render section's model
 #: images and measurements; the paper's six figures; the stability maps; ...), so that the last
 #: family to finish is a short one
-_WORK_ORDER = ("render", "paper", "stability", "slab", "appearance", "accuracy-speed", "ground-truth", "summary")
+_WORK_ORDER = ("render", "paper", "stability", "slab", "appearance", "accuracy-speed", "ground-truth", "emergence",
+               "summary")
 
 
 def _longest_first(families) -> list[str]:
@@ -201,12 +206,12 @@ def _longest_first(families) -> list[str]:
 def _build_family(fam: str, ev, out_dir: Path) -> dict:
     """Build one family: {"section", "figures", "summary" (the summary family), "seconds"}, or
     {"failed": message with traceback} (one broken family must not take the others down)."""
-    from . import (accuracy_speed, appearance, ground_truth, index, paper_profiles, render, slab_figures,
-                   stability_maps, summary)
+    from . import (accuracy_speed, appearance, emergence_figures, ground_truth, index, paper_profiles, render,
+                   slab_figures, stability_maps, summary)
 
     builders = {"paper": paper_profiles.build, "accuracy-speed": accuracy_speed.build,
                 "stability": stability_maps.build, "appearance": appearance.build, "render": render.build,
-                "ground-truth": ground_truth.build, "slab": slab_figures.build}
+                "ground-truth": ground_truth.build, "slab": slab_figures.build, "emergence": emergence_figures.build}
     t0 = time.perf_counter()
     try:
         if fam == "summary":
@@ -223,11 +228,11 @@ def _build_family(fam: str, ev, out_dir: Path) -> dict:
             extra = figs[-1].data.get("lead", "")
         elif fam == "ground-truth":
             found = {"catalogue": _catalogue_facts(ev, figs[0].data["rows"])}
-        elif fam == "slab":
+        elif fam in ("slab", "emergence"):
             atlas = figs[-1].data
-            found, extra = {"slab": atlas["summary"]}, atlas["lead"]
+            found, extra = {fam: atlas["summary"]}, atlas["lead"]
         section = index.figure_section(fam, FAMILIES[fam], figs, out_dir, lead=extra)
-        if fam == "slab":
+        if fam in ("slab", "emergence"):
             section["html"] = atlas["html"]
             section["files"] = [index.relative(p, out_dir) for p in atlas["files"]]
         if found is not None:

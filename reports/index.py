@@ -14,7 +14,8 @@ from pathlib import Path
 __all__ = ["figure_section", "summary_section", "write_index", "relative", "MANIFEST"]
 
 MANIFEST = "manifest.json"
-_ORDER = ("paper", "accuracy-speed", "stability", "appearance", "summary", "slab", "render", "ground-truth")
+_ORDER = ("paper", "accuracy-speed", "stability", "emergence", "appearance", "summary", "slab", "render",
+          "ground-truth")
 
 _CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em auto;padding:0 1em;max-width:1500px;color:#222;line-height:1.4}
