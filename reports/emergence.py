@@ -38,7 +38,7 @@ Examples
 >>> a = ExitAngles("x", np.array([0.0, 1.0]), 0.5, np.linspace(0, 1, 3), np.linspace(-np.pi, np.pi, 5),
 ...                v, 0.1 * v, np.zeros(v.shape, bool))
 >>> f = fold(a)
->>> f.value[0, 0].tolist(), [round(p, 4) for p in f.phi_edges]    # bins [0, π/2] and [π/2, π]
+>>> f.value[0, 0].tolist(), [round(float(p), 4) for p in f.phi_edges]  # bins [0, π/2] and [π/2, π]
 ([1.0, 2.0], [0.0, 1.5708, 3.1416])
 """
 

@@ -32,8 +32,8 @@ from . import emergence as em  # noqa: E402
 from .common import Figure, save_figure, short_label  # noqa: E402
 from .stability_maps import ALBEDOS, ETAS, FAIL_RMS, THETAS, map_scene  # noqa: E402
 
-__all__ = ["TELLING", "DISTANCES", "FIGURES", "FORM_TITLES", "build", "summary", "sentences", "cell_text",
-           "markdown", "angles_data"]
+__all__ = ["TELLING", "DISTANCES", "FIGURES", "FORM_TITLES", "build", "summary", "sentences", "companion_rows",
+           "cell_text", "markdown", "angles_data"]
 
 #: the cells whose angular distributions are drawn: low albedo, grazing light, η = 1.3 at high albedo,
 #: and η = 1 at high albedo (where the far field is Chandrasekhar's μ H(μ), not S_w)
@@ -63,7 +63,7 @@ def cell_text(d) -> str:
     if b.status == "crossing":
         return f"{b.distance:.2f} ± {b.stderr:.2f}" + ("" if d.verdict == "diffuse beyond" else " ?")
     if b.status == "everywhere":
-        return "everywhere"
+        return "everywhere" + ("" if d.reach >= 8.0 else f" (≤ {d.reach:g})")
     reach = "" if d.reach >= 8.0 else f" (≤ {d.reach:g})"
     return ("never" if d.verdict == "never" else "never ?") + reach
 
@@ -98,7 +98,7 @@ def _draw_map(ax, cells, form, eta_tag):
         else:
             ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="///", ec="0.5", lw=0))
         dark = b.status == "crossing" and b.distance >= 4.0
-        ax.text(j, i + 0.12, f"{b.distance:.2f}" if b.status == "crossing" else "all", ha="center", va="center",
+        ax.text(j, i + 0.12, f"{b.distance:.2f}" if b.status == "crossing" else cell_text(d), ha="center", va="center",
                 fontsize=6.8, color="white" if dark else "black", weight="bold")
         if b.status == "crossing":
             ax.text(j, i - 0.22, f"± {b.stderr:.2f}", ha="center", va="center", fontsize=5.5,
@@ -132,7 +132,7 @@ def _map_figure(cells, out_dir) -> Figure:
                "cell (g = 0, σt' = 1, plane-of-incidence bins 0.5 × 0.5 mfp out to |x| = 8) from its stored "
                "angular run, with its bootstrap error bar; 'never': the bins at the farthest measured |x| are still "
                f"more than {em.TOLERANCE:.0%} from S_w, by at least {em.DECISIVE:g} standard errors where not marked '?'.")
-    return Figure(name, "Where emerging light is diffuse", files, caption, {"cells": cells})
+    return Figure(name, "Where emerging light is diffuse", files, caption)
 
 
 # ---- D against x -------------------------------------------------------------------------------------
@@ -156,6 +156,7 @@ def _distance_figure(cells, out_dir) -> Figure:
             ax.axhline(em.TOLERANCE, color="black", ls="--", lw=0.8)
             ax.set_yscale("log")
             ax.set_ylim(3e-3, 2.0)
+            ax.set_xlim(-8.5, 8.5)
             ax.grid(alpha=0.3, lw=0.5)
             if r == 0:
                 ax.set_title(f"θi = {t}°", fontsize=9)
@@ -316,11 +317,12 @@ def summary(cells: dict, comp: dict | None = None, models=()) -> dict:
         for n, d in ds.items():
             verdicts.setdefault(d.verdict, []).append(n)
         finite = {n: d for n, d in ds.items() if d.beyond.status == "crossing"}
-        never = {n: d for n, d in ds.items() if d.beyond.status == "never"}
-        worst = max(finite.items(), key=lambda nd: nd[1].precision, default=None)
+        never = {n: d for n, d in ds.items() if d.verdict == "never"}
+        worst = max(((n, d) for n, d in finite.items() if math.isfinite(d.precision)), key=lambda nd: nd[1].precision,
+                    default=None)
         out["forms"][form] = {
             "verdicts": {k: sorted(v) for k, v in verdicts.items()},
-            "finite": {n: [d.beyond.distance, d.beyond.stderr] for n, d in finite.items()},
+            "finite": {n: [_num(d.beyond.distance), _num(d.beyond.stderr)] for n, d in finite.items()},
             "worst_precision": None if worst is None else [worst[0], worst[1].precision],
             "never_d": None if not never else [min(d.outer[0] for d in never.values()),
                                                max(d.outer[0] for d in never.values())],
@@ -336,7 +338,7 @@ def summary(cells: dict, comp: dict | None = None, models=()) -> dict:
                 row[form] = {"verdict": d.verdict, "status": d.beyond.status, "distance": _num(d.beyond.distance),
                              "stderr": _num(d.beyond.stderr), "never_fraction": _num(d.beyond.never_fraction),
                              "reach": _num(d.reach), "outer_d": _num(d.outer[0]), "outer_stderr": _num(d.outer[1]),
-                             "outer_x": _num(d.outer[3]), "z": _num(d.z)}
+                             "outer_bias": _num(d.outer[2]), "outer_x": _num(d.outer[3]), "z": _num(d.z)}
         out["rows"].append(row)
     if comp:
         for m in (*models, em.TRACED):
@@ -397,6 +399,18 @@ def sentences(s: dict) -> list[str]:
     return out
 
 
+def companion_rows(s: dict) -> list[list[str]]:
+    """The companion's medians over the cells (:func:`summary`), a header row first."""
+    rows = [["separable radiance", "cells", "median RMS error, radiance", "median RMS error, exitance only",
+             "radiance within 10%"]]
+    for m, c in s["companion"].items():
+        lab = "traced Rd × S_w" if m == em.TRACED else f"{short_label(m)} × S_w"
+        med = "n/a" if c["median_radiance"] is None else f"{100 * c['median_radiance']:.1f}%"
+        ext = "n/a" if c["median_exitance"] is None else f"{100 * c['median_exitance']:.1f}%"
+        rows.append([lab, str(c["cells"]), med, "0 (the traced Rd)" if m == em.TRACED else ext, str(c["within"])])
+    return rows
+
+
 def _md_row(cells) -> str:
     return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
 
@@ -426,14 +440,9 @@ def markdown(s: dict, figs) -> str:
                 cols.append(f"{x['reach']:g}")
         lines.append(_md_row(head + cols))
     if s["companion"]:
-        lines += ["", "## Separable radiance S_w Rd_model against the traced radiance", "",
-                  _md_row(["model", "cells", "median RMS, radiance", "median RMS, exitance only", "radiance within 10%"]),
-                  "|---|---|---|---|---|"]
-        for m, c in s["companion"].items():
-            lab = "traced Rd × S_w" if m == em.TRACED else short_label(m)
-            med = "n/a" if c["median_radiance"] is None else f"{100 * c['median_radiance']:.1f}%"
-            ext = "n/a" if c["median_exitance"] is None else f"{100 * c['median_exitance']:.1f}%"
-            lines.append(_md_row([lab, c["cells"], med, ext if m != em.TRACED else "(0: the traced Rd)", c["within"]]))
+        rows = companion_rows(s)
+        lines += ["", "## Separable radiance S_w Rd_model against the traced radiance", "", _md_row(rows[0]),
+                  "|" + "---|" * len(rows[0])] + [_md_row(r) for r in rows[1:]]
     lines += ["", "## Figures", ""] + [f"- [{f.title}]({Path(p).name})" for f in figs for p in f.files
                                         if str(p).endswith(".png")]
     return "\n".join(lines) + "\n"

@@ -16,7 +16,9 @@ the report's model-evaluation cache). A generated block sits in a Markdown page 
 block of the README and ``docs/*.md`` from the data, ``--check`` lists the stale ones. Besides
 :data:`BLOCKS` ``findings`` (the three parts) and ``catalogue`` (the references' state alone),
 ``targets`` is the precision-target table of the catalogue (``profiles/scenes.toml``), which
-needs no data.
+needs no data, ``slab`` the slab atlas's findings, and ``emergence`` where emerging light is
+diffuse on the stability grid and what S_w adds to each model's radiance
+(:func:`reports.emergence_figures.summary`, from the stored angular runs).
 
 Examples
 --------
@@ -42,10 +44,10 @@ from .common import OUT_DIR, short_label
 __all__ = ["BLOCKS", "ROOT", "claim_rows", "regime_rows", "catalogue_state", "catalogue_lines", "store_size",
            "targets_rows", "collect", "render_block", "blocks_in", "rewrite", "stale_blocks", "pages", "main",
            "markdown_table", "html_table", "claim_count", "labels_note", "CLAIM_NOTE", "slab_rows", "slab_sentences",
-           "SLAB_NOTE"]
+           "SLAB_NOTE", "EMERGENCE_NOTE"]
 
 ROOT = Path(__file__).resolve().parents[1]
-BLOCKS = ("findings", "catalogue", "targets", "slab")
+BLOCKS = ("findings", "catalogue", "targets", "slab", "emergence")
 _MARK = re.compile(r"(<!-- facts:(?P<name>[a-z-]+) -->\n)(?P<body>.*?)(<!-- /facts:(?P=name) -->)", re.S)
 
 
@@ -238,6 +240,13 @@ def slab_sentences(s: dict) -> list[str]:
     return out
 
 
+# ---- where emerging light is diffuse ---------------------------------------------------------------
+EMERGENCE_NOTE = ("The radiance rows: the separable radiance S_w(ωo) Rd(x) of each model (its Rd the bin averages on "
+                  "the map references' bins) against the traced radiance per (position, μo, φo) bin, |x| in [0.5, 8] "
+                  "mean free paths, bins with a traced relative error under 10%; median over the cells of each "
+                  "cell's RMS relative error, beside the median of the stability maps' exitance-only RMS error.")
+
+
 # ---- the catalogue's targets (no data needed) ---------------------------------------------------
 _FAMILY = {"paper": "the paper's panels", "jensen": "Jensen et al. 2001 materials",
            "narasimhan": "Narasimhan et al. 2006 materials", "stress": "the stress set", "map": "the stability maps"}
@@ -339,6 +348,11 @@ def render_block(name: str, facts: dict | None) -> str:
     if name == "slab":
         return "\n".join([" ".join(slab_sentences(facts["slab"])), "", markdown_table(slab_rows(facts["slab"])), "",
                           SLAB_NOTE[:1].upper() + SLAB_NOTE[1:] + ".", ""])
+    if name == "emergence":
+        from .emergence_figures import companion_rows, sentences
+
+        s = facts["emergence"]
+        return "\n".join([" ".join(sentences(s)), "", markdown_table(companion_rows(s)), "", EMERGENCE_NOTE, ""])
     if name == "findings":
         held, n = claim_count(facts["claim"])
         return "\n".join([
@@ -380,7 +394,17 @@ def collect(data_dir=None, cache_dir=OUT_DIR / ".cache", workers: int | None = N
     threads = {refs.get(n).result.stats.get("threads") for n in stored}
     return {"claim": v["claim"], "advice": {n: v["advice"][n] for n in names},
             "regimes": {n: profiles.scene(n).regime for n in names}, "models": list(ev.models),
-            "catalogue": catalogue_state(rows, threads, store_size(refs.data_dir))}
+            "catalogue": catalogue_state(rows, threads, store_size(refs.data_dir)),
+            "emergence": _emergence_facts(ev)}
+
+
+def _emergence_facts(ev) -> dict:
+    """The emergence family's summary (:func:`reports.emergence_figures.summary`) from the stored
+    angular runs, with the radiance companion of the evaluator's models."""
+    from . import emergence, emergence_figures
+
+    cells = emergence.collect()
+    return emergence_figures.summary(cells, emergence.companion(ev, cells), ev.models)
 
 
 # ---- the pages ------------------------------------------------------------------------------------

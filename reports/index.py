@@ -130,6 +130,16 @@ def _findings_html(secs: dict) -> str:
                      + f"<p class='files'>{e(facts.SLAB_NOTE[:1].upper() + facts.SLAB_NOTE[1:])}.</p></div>")
     else:
         parts.append("<div><h3>Thin slabs</h3>" + missing("slab") + "</div>")
+    emerge = found("emergence")
+    if emerge is not None:
+        from .emergence_figures import companion_rows, sentences
+
+        parts.append("<div><h3><a href='#emergence'>Emerging light</a>: where it is diffuse (pbrt's S_w)</h3>"
+                     + "".join(f"<p>{e(t)}</p>" for t in sentences(emerge["emergence"]))
+                     + (facts.html_table(companion_rows(emerge["emergence"])) if emerge["emergence"]["companion"]
+                        else "") + "<p class='files'>Per cell: <a href='emergence.md'>emergence.md</a>.</p></div>")
+    else:
+        parts.append("<div><h3>Emerging light</h3>" + missing("emergence") + "</div>")
     return ("<section id='findings'><h2>What the report finds</h2><div class='facts-row'>" + "".join(parts)
             + "</div></section>")
 
