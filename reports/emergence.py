@@ -154,7 +154,8 @@ class CellDistance:
     ``outer`` (D, stderr, bias, x) of the worse side at the reach; ``z`` how many standard errors
     its bias-corrected D lies above the tolerance; ``verdict`` one of ``"diffuse beyond"``,
     ``"everywhere"``, ``"never"`` (decided), ``"undecided"`` (a "never" within :data:`DECISIVE`
-    standard errors, or a crossing less precise than :data:`PRECISION`), ``"no light"``.
+    standard errors, a crossing less precise than :data:`PRECISION`, an "everywhere" with a bin
+    within :data:`DECISIVE` standard errors of the tolerance), ``"no light"``.
     """
 
     form: str
@@ -178,13 +179,18 @@ def _subset(l1: em.L1Distance, use: np.ndarray) -> em.L1Distance:
     return em.L1Distance(l1.distance[use], l1.stderr[use], l1.bias[use], l1.draws[:, use])
 
 
-def _verdict(b: em.DiffuseBeyond, z: float) -> str:
+def _verdict(b: em.DiffuseBeyond, z: float, l1: em.L1Distance) -> str:
+    """The cell's answer (:class:`CellDistance`) from the diffuse-beyond construction ``b`` over the
+    measured bins ``l1``, and ``z`` at the reach."""
     if b.status == "never":
         return "never" if z >= DECISIVE else "undecided"
     if b.status == "crossing":
         ok = math.isfinite(b.stderr) and b.stderr <= PRECISION * b.distance and b.never_fraction < MAX_NEVER
         return "diffuse beyond" if ok else "undecided"
-    return b.status  # "everywhere" or "no light"
+    if b.status == "everywhere":  # every measured bin below the tolerance by DECISIVE standard errors
+        ok = np.all(l1.distance - l1.bias + DECISIVE * l1.stderr <= TOLERANCE)
+        return "everywhere" if ok else "undecided"
+    return b.status  # "no light"
 
 
 def distance_to_diffuse(run, form: str = "resolved", n_boot: int = N_BOOT) -> CellDistance:
@@ -209,7 +215,7 @@ def distance_to_diffuse(run, form: str = "resolved", n_boot: int = N_BOOT) -> Ce
     outer = (float(l1.distance[k]), float(l1.stderr[k]), float(l1.bias[k]), float(f.x[k]))
     se = outer[1] if outer[1] > 0 else math.nan
     z = (outer[0] - outer[2] - TOLERANCE) / se
-    return CellDistance(form, f.x, l1, used, beyond, reach, outer, float(z), _verdict(beyond, z))
+    return CellDistance(form, f.x, l1, used, beyond, reach, outer, float(z), _verdict(beyond, z, _subset(l1, used)))
 
 
 @dataclass(frozen=True)

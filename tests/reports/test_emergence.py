@@ -71,14 +71,14 @@ def _point_estimates(name, form):
     ok = light.sum(axis=(1, 2)) > 0
     ok[ok] = share[ok] <= 0.01
     q = _sw_bins(mu, eta)
+    q = q / (q * dmu * math.pi).sum()  # normalised over the folded half, φo in [0, π], as p is
     if form == "averaged":
         p = (v * dphi).sum(axis=2) / math.pi
         p = p / (p * dmu * math.pi).sum(axis=1, keepdims=True)
         d = (np.abs(p - q) * dmu * math.pi).sum(axis=1)
     else:
         p = v / light.sum(axis=(1, 2), keepdims=True)
-        qq = q / (q * dmu * math.pi).sum()
-        d = (np.abs(p - qq[:, None]) * dmu[:, None] * dphi[None, :]).sum(axis=(1, 2))
+        d = (np.abs(p - q[:, None]) * dmu[:, None] * dphi[None, :]).sum(axis=(1, 2))
     x = 0.5 * (a["x_edges"][1:] + a["x_edges"][:-1])
     return x, d, ok
 
