@@ -5,7 +5,7 @@ Prints figures; run from the repository root:
 
 Clones ``--source`` (a git repository, default this one) into a temporary directory, then times,
 each as a whole process from outside: the install (``make .venv/.installed-stamp``: a fresh
-``.venv``, with pip's download cache as the machine has it, or without it with
+``.venv`` without the tracer's kernels, which the report does not need, with pip's download cache as the machine has it, or without it with
 ``--no-pip-cache``, which sets ``PIP_NO_CACHE_DIR=1``), the first ``make reports`` (no cache:
 numba compiles the models' kernels, every model evaluation, model image and render measurement
 is computed) and a second ``make reports`` (warm: what is cached is read). For each run it

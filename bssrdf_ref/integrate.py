@@ -43,7 +43,7 @@ def radial_nodes(medium: Medium, panels: int = 240, order: int = 24):
     return gauss_panels(edges, order)
 
 
-def plane_integral(model, medium: Medium, theta_i: float = 0.0, azimuth_panels: int = 32,
+def plane_integral(model, medium: Medium, theta_i: float = 0.0, azimuth_panels: int = 8,
                    azimuth_order: int = 16, geometry=None, side: str = "reflect") -> float:
     """∫∫ Rd(x, y) dx dy of ``model`` by quadrature.
 
@@ -51,6 +51,11 @@ def plane_integral(model, medium: Medium, theta_i: float = 0.0, azimuth_panels: 
     about the entry point, 2 ∫_0^pi ∫_0^∞ Rd(r cos phi, r sin phi) r dr dphi. With a ``geometry``
     (:mod:`bssrdf_ref.geometry`) the integrand is ``model.exitance`` on its ``side``: a slab's
     transmittance integrates over the bottom face.
+
+    The default 8 azimuthal panels of 16 points (128 azimuths) give the directional dipole's total
+    within 2.4e-6 of 32 panels (512 azimuths) on every scene of the catalogue, the largest at grazing incidence
+    (tests/test_integrate.py holds 1e-5); four times the panels cost four times as much (0.2 s a
+    total) for nothing the totals' 0.1% comparisons can see.
     """
     r, wr = radial_nodes(medium)
     if geometry is not None:

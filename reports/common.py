@@ -536,14 +536,14 @@ class Figure:
 
 def save_figure(fig, out_dir: Path, name: str) -> list[Path]:
     """Write ``name.png`` (150 dpi) and ``name.pdf`` into ``out_dir``, cropped to what is drawn
-    (as ``bbox_inches="tight"``); close the figure. The layout engine runs once, and the crop is
-    measured once, for both files (each ``savefig(bbox_inches="tight")`` would lay out and draw
-    the figure twice more)."""
+    (as ``bbox_inches="tight"``); close the figure. The layout engine runs once, in a draw that
+    rasterizes nothing, and the crop is measured once, for both files (each
+    ``savefig(bbox_inches="tight")`` would lay out and draw the figure twice more)."""
     import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    fig.canvas.draw()  # the layout engine (constrained layout) places the axes here
+    fig.draw_without_rendering()  # the layout engine (constrained layout) places the axes here
     fig.set_layout_engine("none")  # keep those positions for both files
     bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
     files = []
