@@ -29,7 +29,9 @@ entry point is the radial kernel
 (cos θ dω/π = 2μ dμ dφ/2π), Gauss-Legendre in μ, and M is K convolved with the disk as above.
 
 Symmetry: a radial kernel's M depends on d only, a directional one's is even in y; each distinct
-point is computed once. Accuracy (tests/render/test_quadrature.py): exact to 1e-9 against closed
+point is computed once. Under the disk light at normal incidence a directional model's kernel is
+radial too (a vertical beam on the half-space is axially symmetric, so Rd(x, y; 0) = Rd(r, 0; 0);
+tests/render/test_quadrature.py holds every built-in model to it). Accuracy (tests/render/test_quadrature.py): exact to 1e-9 against closed
 forms (a Gaussian Rd, an offset Gaussian), and refining every order changes the images of the
 paper's models by < 1e-7 relative.
 
@@ -109,7 +111,7 @@ class _DirectionalKernel:
 
 def _kernel(model, medium: Medium, light: Light, refine: int, psi_order: int):
     if light.kind == "disk":
-        if model.directional:
+        if model.directional and light.theta_i != 0.0:  # under a vertical beam every model is radial
             return _DirectionalKernel(model, medium, light.theta_i, psi_order * refine)
         return _RadialKernel(lambda rho: model.rd(medium, rho, 0.0, light.theta_i))
     thetas, weights = sky_directions(16 * refine)

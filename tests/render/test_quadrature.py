@@ -138,3 +138,22 @@ def test_bad_input():
         exitance(model, M, Light("disk", 1.0), 0.0, 0.0, refine=0)
     with pytest.raises(ValueError, match="finite"):
         exitance(model, M, Light("disk", 1.0), np.nan, 0.0)
+
+
+@pytest.mark.parametrize("name", [n for n in __import__("bssrdf_ref.models", fromlist=["x"]).builtin_model_names()
+                                  if get_model(n).directional])
+@pytest.mark.parametrize("medium", [M, Medium(1.0, 0.01, g=0.5, eta=1.3)])
+def test_every_directional_model_is_radial_at_normal_incidence(name, medium):
+    """What the disk light's radial kernel at θi = 0 stands on: a vertical beam on the half-space is
+    axially symmetric, so Rd(r cos ψ, r sin ψ; 0) = Rd(r, 0; 0)."""
+    model = get_model(name)
+    r = np.geomspace(0.05, 8.0, 9)[:, None]
+    psi = np.array([0.3, 1.0, 1.9, 2.8])[None, :]
+    on_axis = model.rd(medium, r[:, 0], 0.0, 0.0)[:, None]
+    assert np.allclose(model.rd(medium, r * np.cos(psi), r * np.sin(psi), 0.0), on_axis, rtol=1e-9, atol=0)
+
+
+def test_a_directional_model_at_normal_incidence_gets_the_radial_image():
+    g = Gaussian(0.3, shift=0.5, directional=True)  # centred on the entry point at θi = 0
+    got = exitance(g, M, Light("disk", 1.0, 0.0), PTS_X, PTS_Y)
+    assert np.allclose(got, disk_probability(PTS_X, PTS_Y, 0.0, 0.3, 1.0), rtol=1e-9, atol=0)
