@@ -132,7 +132,6 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
     parallel = len(jobs) > 1 and (workers or os.cpu_count() or 1) > 1 and _fork_is_safe()
     early = None
     if parallel:
-        _import_builders()
         # the families that read no model evaluation start now, beside the evaluations, each in a
         # forked child (the parent's loaded references are inherited)
         from .isolated import Isolated
@@ -177,13 +176,6 @@ def build_reports(data_dir=None, out_dir=OUT_DIR, only=None, fresh: bool = False
                             seconds=time.perf_counter() - t_start, failed=failed)
     return {"figures": all_figs, "summary": summary_out, "index": idx, "notes": notes, "evaluator": ev,
             "failed": failed, "seconds": time.perf_counter() - t_start}
-
-
-def _import_builders() -> None:
-    """Import the families' modules (matplotlib, colour-science, scipy's signal and stats: about 2
-    CPU seconds) once, in the process that forks the families, instead of once in each child."""
-    from . import (accuracy_speed, appearance, emergence_figures, ground_truth, index, paper_profiles,  # noqa: F401
-                   render, slab_figures, stability_maps, summary)
 
 
 def _fork_is_safe() -> bool:
