@@ -192,10 +192,11 @@ def _fork_is_safe() -> bool:
 FAMILY_TIMEOUT = 1800.0
 #: the families that read no model evaluation (:func:`_scenes_for`): they start before the evaluations
 EVALUATION_FREE = ("render", "ground-truth")
-#: the families by their work on a fresh clone, the largest first (the render section's model
-#: images and measurements; the paper's six figures; the stability maps; ...), so that the last
-#: family to finish is a short one
-_WORK_ORDER = ("render", "paper", "stability", "slab", "appearance", "accuracy-speed", "ground-truth", "emergence",
+#: the families by their work on a fresh clone, the largest first, so that the last family to
+#: finish is a short one (CPU seconds measured one family after another on the 2-core machine:
+#: render 78, emergence 26, paper 16, slab 11, appearance 7, stability 4, accuracy-speed 3,
+#: ground-truth 1, summary 0.1)
+_WORK_ORDER = ("render", "emergence", "paper", "slab", "appearance", "stability", "accuracy-speed", "ground-truth",
                "summary")
 
 
