@@ -6,9 +6,13 @@
 Speed: the kernel alone (``trace_batches``, 64 batches in one parallel call) on the same medium in
 the half-space and in slabs of 1, 4 and 16 transport mean free paths, with only the totals
 tallied (pure transport) and with the next-event plane bins (on both faces of the slab: a second
-estimate per vertex), alternated, best of ``--repeat``, process CPU seconds. The events are not
-the same (a slab loses photons through its bottom face), so the figure is scattering events per
-CPU second.
+estimate per vertex, and one per reflection image), alternated, best of ``--repeat``, process CPU
+seconds. A slab loses photons through its bottom face, so a thin slab's photon scatters a few
+times only: each call gets the photons that make the half-space call's scattering events, and
+the figures are scattering events per CPU second (per-photon work, the launch and the exit,
+weighs more where a photon scatters less) and steps per CPU second (flights ending in a
+scattering event or on a face: in a thin slab at η = 1.3 a photon reflects between the faces
+many times per scattering event).
 
 FOM: the transmittance bins (|x| <= 8 mean free paths) of the next-event tally and of the analog
 strip, 1 / (CPU seconds x relative variance) per bin, in separate runs of the same photons; the
@@ -34,7 +38,7 @@ from bssrdf_ref.geometry import Slab, as_geometry  # noqa: E402
 from montecarlo import PlaneNEE, PlaneStrip, TallySpec, simulate  # noqa: E402
 from montecarlo.batches import trace_batches  # noqa: E402
 from montecarlo.geometry import geometry_vector  # noqa: E402
-from montecarlo.kernel import D_SCATTERINGS, launch_parameters  # noqa: E402
+from montecarlo.kernel import D_BOUNDARY, D_SCATTERINGS, launch_parameters  # noqa: E402
 from montecarlo.rng import batch_states  # noqa: E402
 from montecarlo.simulate import DEFAULTS  # noqa: E402
 from montecarlo.variance import off_vector  # noqa: E402
@@ -45,7 +49,8 @@ GRID = (-8.25, 8.25, 33)
 
 
 def _kernel(medium, theta, geometry, spec, photons):
-    """(CPU seconds, scattering events) of one kernel-alone call."""
+    """(CPU seconds, scattering events, steps) of one kernel-alone call; the steps are the flights
+    that end in a scattering event or on a face (scatterings + boundary hits)."""
     g = as_geometry(geometry)
     p = launch_parameters(medium, theta, absorption=DEFAULTS["absorption"], boundary=DEFAULTS["boundary"],
                           w_min=DEFAULTS["w_min"], roulette_survival=DEFAULTS["roulette_survival"],
@@ -54,29 +59,34 @@ def _kernel(medium, theta, geometry, spec, photons):
     c0 = time.process_time()
     diag, _ = trace_batches(p, geometry_vector(g, medium.eta, spec.nee_lateral()), layout.vector, off_vector(), batch_states(2, 64),
                             np.full(64, photons // 64, dtype=np.int64), layout.shapes)
-    return time.process_time() - c0, float(diag[:, D_SCATTERINGS].sum())
+    events = float(diag[:, D_SCATTERINGS].sum())
+    return time.process_time() - c0, events, events + float(diag[:, D_BOUNDARY].sum())
 
 
 def speed(repeat: int, photons: int) -> None:
     specs = [("totals only", TallySpec()), ("next-event bins", TallySpec(plane_nee=PlaneNEE(GRID, 0.5)))]
     thicknesses = (1.0, 4.0, 16.0)
-    print(f"== events per CPU second, kernel alone, {photons} photons, {numba.get_num_threads()} threads, "
-          f"best of {repeat}, alternated ==")
+    print(f"== events per CPU second, kernel alone, the events of {photons} half-space photons in every call, "
+          f"{numba.get_num_threads()} threads, best of {repeat}, alternated ==")
     for label, m, theta in MEDIA:
         for tlabel, spec in specs:
             geos = [None] + [Slab(t * m.mean_free_path) for t in thicknesses]
-            best = [math.inf] * len(geos)
-            events = [0.0] * len(geos)
-            for rep in range(repeat + 1):  # the first pass loads the kernels
+            # the same scattering events in every call: a thin slab's photons leave after a few
+            # events, so it gets more photons (the first pass loads the kernels and counts)
+            per_photon = [_kernel(m, theta, g, spec, photons)[1] / photons for g in geos]
+            n = [max(64, int(round(photons * per_photon[0] / e / 64)) * 64) for e in per_photon]
+            best, best_step = [math.inf] * len(geos), [math.inf] * len(geos)
+            for rep in range(repeat):
                 order = range(len(geos)) if rep % 2 else reversed(range(len(geos)))
                 for i in order:
-                    cpu, ev = _kernel(m, theta, geos[i], spec, photons)
-                    if rep:
-                        best[i] = min(best[i], cpu / ev)
-                        events[i] = ev
-            cells = "  ".join(f"T={t:g}: {best[0] / best[i + 1]:.3f}x" for i, t in enumerate(thicknesses))
-            print(f"  {label:22s} {tlabel:16s} half-space {1 / best[0]:9.3g} ev/s   slab/half-space  {cells}",
-                  flush=True)
+                    cpu, ev, steps = _kernel(m, theta, geos[i], spec, n[i])
+                    best[i], best_step[i] = min(best[i], cpu / ev), min(best_step[i], cpu / steps)
+            cells = "  ".join(f"T={t:g}: {best[0] / best[i + 1]:.3f}x ({per_photon[i + 1]:.3g} ev/photon)"
+                              for i, t in enumerate(thicknesses))
+            steps = "  ".join(f"T={t:g}: {best_step[0] / best_step[i + 1]:.3f}x" for i, t in enumerate(thicknesses))
+            print(f"  {label:22s} {tlabel:16s} half-space {1 / best[0]:9.3g} ev/s ({per_photon[0]:.3g} ev/photon)   "
+                  f"slab/half-space  {cells}\n  {'':22s} {'':16s} per step (scatterings + boundary hits): "
+                  f"{steps}", flush=True)
 
 
 def fom(photons: int) -> None:
