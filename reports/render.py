@@ -21,9 +21,9 @@ The scene (:mod:`bssrdf_ref.render`): the half-space under a disk of collimated 
 
 Model images, and the measurements (the error-per-second runs, the unbiasedness runs), are cached
 in ``<out>/.cache/render/<hash of the model sources>/``, so only the first build after a change of
-the library computes them (about 90 CPU seconds: photon beam diffusion's images, 55 s, and the
-measurements, 34 s), in one pool of forked workers, longest first; delete the directory to
-measure again.
+the library computes them (about 55 CPU seconds, measured one job after another: photon beam
+diffusion's images at 45°, 31 s, the other images 2 s, the measurements 21 s), in one pool of
+forked workers, longest first; delete the directory to measure again.
 """
 
 from __future__ import annotations
