@@ -395,7 +395,9 @@ def sentences(s: dict) -> list[str]:
     if tr and tr["median_radiance"] is not None:
         out.append(f"Even the traced exitance itself times S_w misses the traced radiance by a median RMS relative error "
                    f"of {100 * tr['median_radiance']:.1f}% per bin over the {tr['cells']} cells (within 10% in "
-                   f"{tr['within']}): the angular assumption alone.")
+                   f"{tr['within']}): the angular assumption alone. S_w is flat in azimuth, but the light that "
+                   "reaches a point still flows outward and leaves mostly away from the entry point "
+                   "(docs/emergence.md).")
     return out
 
 
