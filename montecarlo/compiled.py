@@ -8,8 +8,9 @@ once compiled, every trace loads them from numba's cache in ``montecarlo/__pycac
 second). A run warms up with no photons first, so that the compile never counts in its runtime or
 photons per second, and says ``compiling the tracer (once)`` on stderr when the cache does not hold
 the kernel.
-``python -m montecarlo.compiled`` compiles ahead of the first trace; ``make`` runs it when it
-installs the package (the cache lives in ``montecarlo/__pycache__``, beside the sources of the
+``python -m montecarlo.compiled`` compiles ahead of the first trace; ``make test``, ``make
+references`` and ``make bench`` run it once after the install (``make reports`` traces nothing
+and skips it; the cache lives in ``montecarlo/__pycache__``, beside the sources of the
 editable install).
 
 Loading the kernels makes numba load its numpy support once per process, and that checks for a
