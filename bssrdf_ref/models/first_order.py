@@ -60,6 +60,26 @@ def _hg_backward(eu, g):
     return (1.0 - g * g) * _INV_4PI / (b * math.sqrt(b))
 
 
+@njit(cache=True, inline="always")
+def _beam_integrand(uu, t_star, h, c, sigma_t, eta, g, fresnel, iso):
+    """The first-order integrand along the refracted beam at u = ``uu`` of the map
+    t = t* + h sinh u, d = h cosh u (dt = d du): e^{-σt (t + d)} t / d², times T21 at the exit
+    cosine t c / d where ``fresnel`` and the HG phase function where not ``iso``; 0 where t <= 0
+    (the map's part above the surface)."""
+    eu = math.exp(uu)
+    ieu = 1.0 / eu
+    t = t_star + 0.5 * h * (eu - ieu)
+    if t <= 0.0:
+        return 0.0
+    d = 0.5 * h * (eu + ieu)
+    f = math.exp(-sigma_t * (t + d)) * t / (d * d)
+    if fresnel:
+        f *= _t21_inside(t * c / d, eta)
+    if not iso:
+        f *= _hg_backward(eu, g)
+    return f
+
+
 @njit(cache=True)
 def _clamp_point(x, y, r_floor):
     r2 = x * x + y * y

@@ -96,8 +96,8 @@ from scipy import integrate
 from ..fresnel import entry_transmittance, refracted_direction
 from ..medium import Medium
 from .base import Model
-from .first_order import (_DE, _INV_4PI, _L, _ORDER, _W, _W1, R_FLOOR, _azimuthal_hg, _clamp_point,  # noqa: F401
-                          _gauss_legendre, _hg_backward, _t21_inside)
+from .first_order import (_DE, _INV_4PI, _L, _ORDER, _W, _W1, R_FLOOR, _azimuthal_hg, _beam_integrand,  # noqa: F401
+                          _clamp_point, _gauss_legendre, _hg_backward, _t21_inside)
 from .single_scattering_slab import slab_first_order_exitance, slab_first_order_total
 
 __all__ = ["SingleScattering", "MODEL", "R_FLOOR", "first_order_exitance"]
@@ -144,18 +144,7 @@ def _ss_point(x, y, s, c, sigma_s, sigma_t, g, eta, mu_c, a_tir, xg, wg, w_max, 
             else:
                 uu = u + width * v
                 wj = 0.5 * width * wg[j]
-            eu = math.exp(uu)
-            ieu = 1.0 / eu
-            t = t_star + 0.5 * h * (eu - ieu)
-            if t <= 0.0:
-                continue
-            d = 0.5 * h * (eu + ieu)
-            f = math.exp(-sigma_t * (t + d)) * t / (d * d)
-            if fresnel:
-                f *= _t21_inside(t * c / d, eta)
-            if not iso:
-                f *= _hg_backward(eu, g)
-            acc += wj * f
+            acc += wj * _beam_integrand(uu, t_star, h, c, sigma_t, eta, g, fresnel, iso)
         total += acc
         first = False
         u = u_next

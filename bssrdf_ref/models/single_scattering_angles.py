@@ -72,9 +72,8 @@ from numba import njit
 
 from ..fresnel import entry_transmittance, refracted_direction
 from ..medium import Medium
-from ..validation import check_theta_i
-from .first_order import (_DE, _INV_4PI, _L, _W, _W1, R_FLOOR, _clamp_point, _gauss_legendre, _hg_backward,
-                          _t21_inside)
+from ..validation import check_direction_edges, check_theta_i
+from .first_order import _DE, _INV_4PI, _L, _W, _W1, R_FLOOR, _beam_integrand, _clamp_point, _gauss_legendre
 
 __all__ = ["PlaneBins", "RadialBins", "single_scattering_angles", "inside_cosine", "EPS", "AREA_ORDER",
            "AREA_PANELS", "DEPTH_ORDER", "MAX_WIDTH"]
@@ -257,18 +256,7 @@ def _point_directions(x, y, wt, s, c, sigma_t, g, eta, mu_c, a_tir, m_in, phi_br
                 else:
                     uu = u + 0.5 * width * (xg[q] + 1.0)
                     wq = 0.5 * width * wg[q]
-                eu = math.exp(uu)
-                ieu = 1.0 / eu
-                t = t_star + 0.5 * h * (eu - ieu)
-                if t <= 0.0:
-                    continue
-                d = 0.5 * h * (eu + ieu)
-                f = math.exp(-sigma_t * (t + d)) * t / (d * d)
-                if fresnel:
-                    f *= _t21_inside(t * c / d, eta)
-                if not iso:
-                    f *= _hg_backward(eu, g)
-                acc += wq * f
+                acc += wq * _beam_integrand(uu, t_star, h, c, sigma_t, eta, g, fresnel, iso)
             if j >= 0:
                 out[i, j] += wt * acc
             if jm >= 0:
@@ -422,16 +410,6 @@ def _kink_angles(s: float, c: float, mu_start: float, m_in: np.ndarray, phi_brea
     return psi[np.concatenate([[True], np.diff(psi) > 1e-13])] if psi.size else psi
 
 
-def _check_edges(mu_edges, phi_edges):
-    mu = np.asarray(mu_edges, dtype=np.float64)
-    ph = np.asarray(phi_edges, dtype=np.float64)
-    if mu.ndim != 1 or mu.size < 2 or np.any(np.diff(mu) <= 0) or mu[0] < 0.0 or mu[-1] > 1.0:
-        raise ValueError("mu_edges must be strictly increasing within [0, 1], at least two of them")
-    if ph.ndim != 1 or ph.size < 2 or np.any(np.diff(ph) <= 0) or ph[0] < -math.pi or ph[-1] > math.pi:
-        raise ValueError("phi_edges must be strictly increasing within [-pi, pi], at least two of them")
-    return mu, ph
-
-
 def single_scattering_angles(medium: Medium, theta_i: float, bins, mu_edges, phi_edges,
                              area_order: int = AREA_ORDER, area_panels: int = AREA_PANELS,
                              depth_order: int = DEPTH_ORDER) -> np.ndarray:
@@ -470,7 +448,7 @@ def single_scattering_angles(medium: Medium, theta_i: float, bins, mu_edges, phi
     if not isinstance(bins, (PlaneBins, RadialBins)):
         raise ValueError(f"bins must be PlaneBins or RadialBins; got {type(bins).__name__}")
     theta_i = check_theta_i(theta_i)
-    mu, ph = _check_edges(mu_edges, phi_edges)
+    mu, ph = check_direction_edges(mu_edges, phi_edges)
     for name, v in (("area_order", area_order), ("area_panels", area_panels), ("depth_order", depth_order)):
         if int(v) != v or v < 1:
             raise ValueError(f"{name} must be an integer >= 1; got {v!r}")
