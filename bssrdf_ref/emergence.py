@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fresnel import fresnel_moment, fresnel_moment_fit, fresnel_transmittance
+from .validation import check_direction_edges
 
 __all__ = ["sw", "sw_normalization", "diffuse_shape", "L1Distance", "l1_to_diffuse", "DiffuseBeyond",
            "diffuse_beyond", "bin_distances", "TOLERANCE"]
@@ -82,16 +83,6 @@ def sw(mu_o, eta: float, moment: str = "exact") -> np.ndarray:
     return fresnel_transmittance(mu, _check_eta(eta)) / (sw_normalization(eta, moment) * math.pi)
 
 
-def _check_edges(mu_edges, phi_edges):
-    mu = np.asarray(mu_edges, dtype=np.float64)
-    ph = np.asarray(phi_edges, dtype=np.float64)
-    if mu.ndim != 1 or mu.size < 2 or np.any(np.diff(mu) <= 0) or mu[0] < 0.0 or mu[-1] > 1.0:
-        raise ValueError("mu_edges must be strictly increasing within [0, 1], at least two of them")
-    if ph.ndim != 1 or ph.size < 2 or np.any(np.diff(ph) <= 0) or ph[0] < -math.pi or ph[-1] > math.pi:
-        raise ValueError("phi_edges must be strictly increasing within [-pi, pi], at least two of them")
-    return mu, ph
-
-
 def diffuse_shape(mu_edges, phi_edges, eta: float) -> np.ndarray:
     """Bin averages q̄ (n_mu, n_phi) of the diffuse exitance density q = S_w(μo) μo in (μo, φo).
 
@@ -105,7 +96,7 @@ def diffuse_shape(mu_edges, phi_edges, eta: float) -> np.ndarray:
     >>> [round(float(v) * math.pi, 12) for v in q[:, 0]]
     [0.25, 0.75]
     """
-    mu, ph = _check_edges(mu_edges, phi_edges)
+    mu, ph = check_direction_edges(mu_edges, phi_edges)
     per_mu = _diffuse_per_mu(tuple(mu.tolist()), _check_eta(eta))
     return np.repeat(np.array(per_mu)[:, None], ph.size - 1, axis=1)
 
@@ -195,7 +186,7 @@ def l1_to_diffuse(values, stderr, mu_edges, phi_edges, eta: float, n_boot: int =
     >>> float(r.distance[0]) < 1e-12, float(r.stderr[0])
     (True, 0.0)
     """
-    mu, ph = _check_edges(mu_edges, phi_edges)
+    mu, ph = check_direction_edges(mu_edges, phi_edges)
     v = np.asarray(values, dtype=np.float64)
     se = np.asarray(stderr, dtype=np.float64)
     shape = (mu.size - 1, ph.size - 1)

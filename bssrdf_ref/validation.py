@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-__all__ = ["require_finite", "require_positive", "check_theta_i", "as_float_arrays"]
+__all__ = ["require_finite", "require_positive", "check_theta_i", "as_float_arrays", "check_direction_edges"]
 
 
 def require_finite(name: str, value: float, allowed: str) -> float:
@@ -48,3 +48,15 @@ def as_float_arrays(x, y):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{name} must be finite (any real surface coordinate)")
     return xa, ya
+
+
+def check_direction_edges(mu_edges, phi_edges):
+    """Exit-direction bin edges as float arrays (mu_o = cos theta_o, phi_o): each strictly
+    increasing, at least two, mu within [0, 1] and phi within [-pi, pi]; ``ValueError`` otherwise."""
+    mu = np.asarray(mu_edges, dtype=np.float64)
+    ph = np.asarray(phi_edges, dtype=np.float64)
+    if mu.ndim != 1 or mu.size < 2 or np.any(np.diff(mu) <= 0) or mu[0] < 0.0 or mu[-1] > 1.0:
+        raise ValueError("mu_edges must be strictly increasing within [0, 1], at least two of them")
+    if ph.ndim != 1 or ph.size < 2 or np.any(np.diff(ph) <= 0) or ph[0] < -math.pi or ph[-1] > math.pi:
+        raise ValueError("phi_edges must be strictly increasing within [-pi, pi], at least two of them")
+    return mu, ph
