@@ -292,8 +292,25 @@ class PlaneNEE:
         return np.ones(self.x.n)  # already a density: see the module docstring
 
 
+class _DirectionBins:
+    """The exit-direction bins of a tally with ``n_mu`` and ``n_phi``: uniform in mu_o = cos theta_o
+    over [0, 1] and in phi_o over [-pi, pi)."""
+
+    @property
+    def mu_edges(self) -> np.ndarray:
+        return np.linspace(0.0, 1.0, self.n_mu + 1)
+
+    @property
+    def phi_edges(self) -> np.ndarray:
+        return np.linspace(-np.pi, np.pi, self.n_phi + 1)
+
+    def direction_measure(self) -> float:
+        """d(mu_o) x d(phi_o) of one direction bin."""
+        return (1.0 / self.n_mu) * (2.0 * np.pi / self.n_phi)
+
+
 @dataclass(frozen=True)
-class DirectionHist:
+class DirectionHist(_DirectionBins):
     """Exit directions outside the medium: ``n_mu`` bins in cos(theta_o) in [0, 1], ``n_phi`` in phi in [-pi, pi)."""
 
     n_mu: int = 10
@@ -306,17 +323,8 @@ class DirectionHist:
         object.__setattr__(self, "n_mu", int(n_mu))
         object.__setattr__(self, "n_phi", int(n_phi))
 
-    @property
-    def mu_edges(self) -> np.ndarray:
-        return np.linspace(0.0, 1.0, self.n_mu + 1)
-
-    @property
-    def phi_edges(self) -> np.ndarray:
-        return np.linspace(-np.pi, np.pi, self.n_phi + 1)
-
     def area(self) -> np.ndarray:
-        # solid angle of a bin: d(cos) * d(phi)
-        return np.full((self.n_mu, self.n_phi), (1.0 / self.n_mu) * (2 * np.pi / self.n_phi))
+        return np.full((self.n_mu, self.n_phi), self.direction_measure())
 
 
 def _count(name: str, v, largest: int) -> int:
@@ -331,7 +339,7 @@ def _count(name: str, v, largest: int) -> int:
 
 
 @dataclass(frozen=True)
-class DirectionByPosition:
+class DirectionByPosition(_DirectionBins):
     """Exit directions by exit position: bins of (position, cos theta_o, phi_o), analog scoring.
 
     The position is either a plane-of-incidence bin (``x`` = (start, stop, n) times |y| <
@@ -395,14 +403,6 @@ class DirectionByPosition:
         """The position bins: ``x`` or ``r``."""
         return self.x if self.x is not None else self.r
 
-    @property
-    def mu_edges(self) -> np.ndarray:
-        return np.linspace(0.0, 1.0, self.n_mu + 1)
-
-    @property
-    def phi_edges(self) -> np.ndarray:
-        return np.linspace(-np.pi, np.pi, self.n_phi + 1)
-
     def position_area(self) -> np.ndarray:
         """Area of each position bin: the strip rectangle, or the annulus."""
         if self.x is not None:
@@ -412,9 +412,8 @@ class DirectionByPosition:
 
     def area(self) -> np.ndarray:
         """(positions, n_mu, n_phi) measure of a bin: area x d(mu_o) x d(phi_o)."""
-        d = (1.0 / self.n_mu) * (2.0 * np.pi / self.n_phi)
         shape = (self.positions.n, self.n_mu, self.n_phi)
-        return np.broadcast_to(self.position_area()[:, None, None] * d, shape).copy()
+        return np.broadcast_to(self.position_area()[:, None, None] * self.direction_measure(), shape).copy()
 
 
 #: the plane-of-incidence tallies, in the order :meth:`TallySpec.plane_tally` takes the first
