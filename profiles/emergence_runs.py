@@ -211,8 +211,8 @@ def _check_values(arrays: dict, d: dict, path) -> None:
                 raise ValueError(f"{path}: {view}/{part} must have shape {shape}")
             if part != "heavy_tail" and not (np.all(np.isfinite(a)) and np.all(a >= 0)):
                 raise ValueError(f"{path}: {view}/{part} has non-finite or negative values")
-    want = {"x_edges": np.linspace(*d["x"][:2], n + 1), "mu_edges": np.linspace(0.0, 1.0, d["n_mu"] + 1),
-            "phi_edges": np.linspace(-np.pi, np.pi, d["n_phi"] + 1)}
+    t = tally_spec(d).direction_by_position
+    want = {"x_edges": t.positions.edges, "mu_edges": t.mu_edges, "phi_edges": t.phi_edges}
     for k, v in want.items():
         if arrays.get(k) is None or arrays[k].shape != v.shape or not np.allclose(arrays[k], v, rtol=0, atol=1e-12):
             raise ValueError(f"{path}: {k} are not the bins of the definition")
