@@ -53,9 +53,9 @@ def plane_integral(model, medium: Medium, theta_i: float = 0.0, azimuth_panels: 
     transmittance integrates over the bottom face.
 
     The default 8 azimuthal panels of 16 points (128 azimuths) give the directional dipole's total
-    within 2.4e-6 of 32 panels (512 azimuths) on every scene of the catalogue, the largest at grazing incidence
-    (tests/test_integrate.py holds 1e-5); four times the panels cost four times as much (0.2 s a
-    total) for nothing the totals' 0.1% comparisons can see.
+    within 2.4e-6 of 32 panels (512 azimuths) on every scene of the catalogue, the largest at
+    grazing incidence (tests/test_integrate.py holds 1e-5); four times the panels cost four times
+    as much (0.2 s a total) for nothing the totals' 0.1% comparisons can see.
     """
     r, wr = radial_nodes(medium)
     if geometry is not None:

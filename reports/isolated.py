@@ -6,10 +6,10 @@ photon beam diffusion loop that once did not is fixed and tested in
 tests/models/test_photon_beam_diffusion.py), but a report also runs plug-in models from other
 packages (the ``bssrdf_ref.models`` entry points), whose loops nothing here can check. Each job
 runs in its own forked child (a few ms each; the parent's loaded references and compiled kernels
-are inherited; the parent's objects are frozen out of the child's garbage collector, ``gc.freeze``,
-so that a collection in the child does not copy the pages it walks: the render family's 138 jobs
-took 69 instead of 83 CPU seconds), ``workers`` at a time, and a job that exceeds ``timeout`` seconds is killed and
-reported as ``"timeout"``. Where ``fork`` is not available the jobs run in this process, without
+are inherited; the parent's objects are frozen out of the child's garbage collector,
+``gc.freeze``, so that a collection in the child does not copy the pages it walks: the render
+family's 138 jobs took 69 instead of 83 CPU seconds), ``workers`` at a time, and a job that
+exceeds ``timeout`` seconds is killed and reported as ``"timeout"``. Where ``fork`` is not available the jobs run in this process, without
 a time limit.
 """
 

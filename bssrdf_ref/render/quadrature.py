@@ -31,9 +31,9 @@ entry point is the radial kernel
 Symmetry: a radial kernel's M depends on d only, a directional one's is even in y; each distinct
 point is computed once. Under the disk light at normal incidence a directional model's kernel is
 radial too (a vertical beam on the half-space is axially symmetric, so Rd(x, y; 0) = Rd(r, 0; 0);
-tests/render/test_quadrature.py holds every built-in model to it). Accuracy (tests/render/test_quadrature.py): exact to 1e-9 against closed
-forms (a Gaussian Rd, an offset Gaussian), and refining every order changes the images of the
-paper's models by < 1e-7 relative.
+tests/render/test_quadrature.py holds every built-in model to it). Accuracy (the same tests):
+exact to 1e-9 against closed forms (a Gaussian Rd, an offset Gaussian), and refining every order
+changes the images of the paper's models by < 1e-7 relative.
 
 References
 ----------
