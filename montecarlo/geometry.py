@@ -2,24 +2,43 @@
 
 A geometry (:mod:`bssrdf_ref.geometry`) is packed into a float64 vector (:func:`geometry_vector`);
 the kernel unpacks it once into a tuple of scalars (:func:`geometry_scalars`: a value, not an
-array, so the steps that read it on every flight count no references), and four njit functions
+array, so the steps that read it on every flight count no references), and these njit functions
 answer from it, so that no step of the walk assumes a surface at z = 0:
 
-* :func:`face_hit`: which face a straight flight of length s from (z, uz) reaches (-1: none);
-* :func:`distance_to_face`: the distance along the flight to that face;
-* :func:`face_normal_cos`: the cosine between the direction and the face's outward normal;
-* :func:`surface_coordinates`: the coordinates of a point of a face in which its tallies bin.
+* :func:`flight_face`: which face a straight flight of length s from (x, y, z) along u reaches
+  (-1: none; :func:`face_hit` on planes, :func:`sphere_exit_distance` on a sphere);
+* on a plane face, :func:`move_to_face` (the point where the flight meets it, exactly on it) and
+  :func:`face_normal_cos` (the cosine between the direction and its outward normal); the
+  surface coordinates are (x, y) and a reflection flips uz;
+* on a sphere, :func:`sphere_crossing` (the point, put radially onto the sphere, and the cosine),
+  :func:`sphere_reflect` (u - 2 (u·n) n) and :func:`sphere_chart` (the chart coordinates).
+
+The kernel compiles its walk twice (:func:`montecarlo.kernel._trace`): for plane faces and for a
+curved body, the choice a literal of each, so that the half-space's walk holds none of the
+sphere's code. With the sphere's branches in one walk, chosen at run time, the half-space lost
+7-12% of its events/s (benchmarks/bench_tracer.py --against, whatever the order or inlining of
+the branches).
 
 Faces are numbered in the order of :data:`bssrdf_ref.geometry.SIDES`: 0 is the top face z = 0
 (outward normal +z, the side ``reflect``), 1 the bottom face z = -T of a slab (outward normal
--z, ``transmit``). Both are planes, so a reflection flips uz and a photon moved to a face lies
-exactly on it. The half-space's test is the kernel's original one, ``uz > 0 and z + s uz >= 0``,
-so that its walks are bit for bit those of the kernel before geometries.
+-z, ``transmit``); a sphere has one face, 0, its whole surface. A plane face reflects by flipping
+uz and a photon moved to it lies exactly on it. The half-space's test is the kernel's original
+one, ``uz > 0 and z + s uz >= 0``, so that its walks are bit for bit those of the kernel before
+geometries.
 
-The vector: ``[kind, thickness, η below, images]`` (kind 0: the half-space, 1: the slab; η below
-the relative index n_medium / n_below across the bottom face; the top face's is the medium's η of
-the launch parameters; images the reflections between a slab's faces that a vertex's next-event
-estimate follows, :func:`reflection_images`).
+The sphere of radius R is centred at (0, 0, -R), so that the entry point is the origin with the
+normal +z (:class:`bssrdf_ref.geometry.Sphere`). The distance to its surface along u from a point
+p inside is t = -b + sqrt(b² - c) with q = p - centre, b = q·u and c = |q|² - R² = x² + y² + z(z + 2R)
+(written so, c is accurate next to the surface, where |q|² - R² would cancel), taken as
+-c / (b + sqrt(b² - c)) for b > 0 (a flight toward the nearer surface, without the cancellation).
+A photon moved to the surface is put back on it radially (q scaled to length R). Its tallies bin
+the azimuthal-equidistant chart (u, v) = Rγ (cos φ, sin φ) of the exit point (γ the polar angle
+from the entry point at the centre, φ = atan2(y, x)).
+
+The vector: ``[kind, thickness, η below, images, radius]`` (kind 0: the half-space, 1: the slab,
+2: the sphere; η below the relative index n_medium / n_below across the bottom face; the top
+face's is the medium's η of the launch parameters; images the reflections between a slab's faces
+that a vertex's next-event estimate follows, :func:`reflection_images`).
 """
 
 from __future__ import annotations
@@ -31,21 +50,21 @@ from numba import njit
 
 from bssrdf_ref.geometry import SIDES, as_geometry
 
-__all__ = ["geometry_vector", "geometry_scalars", "face_hit", "distance_to_face", "face_normal_cos", "surface_coordinates",
-           "face_z", "reflection_images", "G_KIND", "G_THICKNESS", "G_ETA_BELOW", "G_IMAGES", "G_SIZE",
-           "IMAGES_MAX", "HALFSPACE", "SLAB", "TOP", "BOTTOM",
+__all__ = ["geometry_vector", "geometry_scalars", "face_hit", "flight_face", "distance_to_face", "move_to_face", "face_normal_cos",
+           "sphere_exit_distance", "sphere_crossing", "sphere_reflect", "sphere_chart", "face_z", "reflection_images", "G_KIND", "G_THICKNESS", "G_ETA_BELOW",
+           "G_IMAGES", "G_RADIUS", "G_SIZE", "IMAGES_MAX", "HALFSPACE", "SLAB", "SPHERE", "TOP", "BOTTOM",
            "face_names"]
 
-G_KIND, G_THICKNESS, G_ETA_BELOW, G_IMAGES = range(4)
-G_SIZE = 4
+G_KIND, G_THICKNESS, G_ETA_BELOW, G_IMAGES, G_RADIUS = range(5)
+G_SIZE = 5
 #: the most reflections between a slab's faces a next-event estimate follows
 IMAGES_MAX = 64
 #: the widest inside angle (degrees) at which light crosses a face that reflects without total
 #: internal reflection (eta < 1): Fresnel's reflectance beyond it is above 0.5 for eta >= 0.5
 _WIDEST_DEG = 80.0
-HALFSPACE, SLAB = 0.0, 1.0
+HALFSPACE, SLAB, SPHERE = 0.0, 1.0, 2.0
 TOP, BOTTOM = 0, 1
-_KIND_CODE = {"halfspace": HALFSPACE, "slab": SLAB}
+_KIND_CODE = {"halfspace": HALFSPACE, "slab": SLAB, "sphere": SPHERE}
 
 
 def reflection_images(geometry, eta: float, lateral: float) -> int:
@@ -89,6 +108,8 @@ def geometry_vector(geometry, eta: float, lateral: float = 0.0) -> np.ndarray:
         v[G_THICKNESS] = g.thickness
         v[G_ETA_BELOW] = g.eta_of_side(eta, "transmit")
         v[G_IMAGES] = reflection_images(g, eta, lateral)
+    if g.kind == "sphere":
+        v[G_RADIUS] = g.radius
     return v
 
 
@@ -99,14 +120,27 @@ def face_names(geometry) -> tuple[str, ...]:
 
 @njit(cache=True, inline="always")
 def geometry_scalars(gv):
-    """The geometry vector as the tuple (kind, thickness, η below) the other functions take."""
-    return gv[G_KIND], gv[G_THICKNESS], gv[G_ETA_BELOW]
+    """The geometry vector as the tuple (kind, thickness, η below, images, radius) the other
+    functions take."""
+    return gv[G_KIND], gv[G_THICKNESS], gv[G_ETA_BELOW], gv[G_IMAGES], gv[G_RADIUS]
+
+
+@njit(cache=True, inline="always")
+def sphere_exit_distance(radius, x, y, z, ux, uy, uz):
+    """Distance along the unit direction u from a point inside the sphere (centre (0, 0, -R)) to its
+    surface (module docstring: the form without cancellation on both sides)."""
+    b = x * ux + y * uy + (z + radius) * uz
+    c = x * x + y * y + z * (z + 2.0 * radius)
+    h = max(b * b - c, 0.0)
+    if b > 0.0:
+        return -c / (b + math.sqrt(h))
+    return math.sqrt(h) - b
 
 
 @njit(cache=True, inline="always")
 def face_hit(gs, z, uz, s):
-    """The face a flight of length ``s`` from depth ``z`` with direction cosine ``uz`` reaches, or -1
-    (``gs``: :func:`geometry_scalars`)."""
+    """The plane face a flight of length ``s`` from depth ``z`` with direction cosine ``uz`` reaches,
+    or -1 (``gs``: :func:`geometry_scalars`)."""
     if uz > 0.0 and z + s * uz >= 0.0:
         return TOP
     if gs[G_KIND] == SLAB and uz < 0.0 and z + s * uz <= -gs[G_THICKNESS]:
@@ -115,8 +149,17 @@ def face_hit(gs, z, uz, s):
 
 
 @njit(cache=True, inline="always")
+def flight_face(curved, gs, x, y, z, ux, uy, uz, s):
+    """The face a flight of length ``s`` from (x, y, z) along u reaches, or -1: the sphere's surface
+    in the walk of a curved body (``curved``, a constant of the compiled walk), else a plane face."""
+    if curved:
+        return TOP if s >= sphere_exit_distance(gs[G_RADIUS], x, y, z, ux, uy, uz) else -1
+    return face_hit(gs, z, uz, s)
+
+
+@njit(cache=True, inline="always")
 def distance_to_face(gs, face, z, uz):
-    """Distance along the direction (cosine ``uz``) from depth ``z`` to ``face``."""
+    """Distance along the direction (cosine ``uz``) from depth ``z`` to the plane ``face``."""
     if face == TOP:
         return -z / uz
     return (-gs[G_THICKNESS] - z) / uz
@@ -129,21 +172,47 @@ def face_z(gs, face):
 
 
 @njit(cache=True, inline="always")
+def move_to_face(gs, face, x, y, z, ux, uy, uz):
+    """The point where the flight from (x, y, z) along (ux, uy, uz) meets the plane ``face``, on it
+    exactly."""
+    t = distance_to_face(gs, face, z, uz)
+    return x + t * ux, y + t * uy, face_z(gs, face)
+
+
+@njit(cache=True, inline="always")
 def face_normal_cos(face, ux, uy, uz):
-    """Cosine between the direction and the outward normal of ``face`` (> 0 for a photon leaving)."""
+    """Cosine between the direction and the outward normal of the plane ``face`` (> 0 for a photon
+    leaving)."""
     return uz if face == TOP else -uz
 
 
 @njit(cache=True, inline="always")
-def surface_coordinates(face, x, y, z):
-    """The coordinates in which the tallies of ``face`` bin a point of it: (x, y) on both plane
-    faces (the bottom face's centred under the entry point)."""
-    return x, y
+def sphere_crossing(radius, x, y, z, ux, uy, uz):
+    """The flight from (x, y, z) along u meeting the sphere: the point (put radially onto it) and the
+    cosine between u and the outward normal there."""
+    t = sphere_exit_distance(radius, x, y, z, ux, uy, uz)
+    qx, qy, qz = x + t * ux, y + t * uy, z + t * uz + radius
+    f = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz)
+    nx, ny, nz = qx * f, qy * f, qz * f
+    return nx * radius, ny * radius, nz * radius - radius, ux * nx + uy * ny + uz * nz
 
 
 @njit(cache=True, inline="always")
-def depth_below(gs, face, z):
-    """Distance of a point at height ``z`` from the plane of ``face`` (> 0 inside)."""
-    if face == TOP:
-        return -z
-    return z + gs[G_THICKNESS]
+def sphere_reflect(radius, x, y, z, ux, uy, uz):
+    """u - 2 (u·n) n at the point (x, y, z) of the sphere (renormalised)."""
+    nx, ny, nz = x / radius, y / radius, (z + radius) / radius
+    d = 2.0 * (ux * nx + uy * ny + uz * nz)
+    rx, ry, rz = ux - d * nx, uy - d * ny, uz - d * nz
+    f = 1.0 / math.sqrt(rx * rx + ry * ry + rz * rz)
+    return rx * f, ry * f, rz * f
+
+
+@njit(cache=True, inline="always")
+def sphere_chart(radius, x, y, z):
+    """The coordinates in which the tallies bin a point (x, y, z) of the sphere: the azimuthal-
+    equidistant chart (Rγ cos φ, Rγ sin φ) around the entry point."""
+    lateral = math.sqrt(x * x + y * y)
+    if lateral == 0.0:
+        return (0.0 if z > -radius else math.pi * radius), 0.0
+    rho = radius * math.atan2(lateral, z + radius)
+    return rho * x / lateral, rho * y / lateral

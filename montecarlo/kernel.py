@@ -42,11 +42,11 @@ import math
 from pathlib import Path
 
 import numpy as np
-from numba import njit, prange
+from numba import literally, njit, prange
 
 
-from .geometry import G_ETA_BELOW, G_IMAGES, G_KIND, G_THICKNESS, SLAB, TOP, distance_to_face, face_hit, face_normal_cos, \
-    face_z, geometry_scalars, surface_coordinates
+from .geometry import G_ETA_BELOW, G_IMAGES, G_KIND, G_RADIUS, G_THICKNESS, SLAB, SPHERE, TOP, face_normal_cos, \
+    flight_face, geometry_scalars, move_to_face, sphere_chart, sphere_crossing, sphere_reflect
 from .rng import uniform, uniform_open
 from .phase import spin
 from .tallies import NEE_METHOD, NEE_MIXTURE, TE_OFFSET, TE_P, TG_BUFFER, TG_NCLS, TG_NEE_BOTTOM, TG_NEE_TOP, \
@@ -113,17 +113,10 @@ def hop_length(sigma_t, rng):
 
 
 @njit(cache=True, inline="always")
-def stops_at_checkpoint(gs, s, step, z, uz):
+def stops_at_checkpoint(curved, gs, s, step, x, y, z, ux, uy, uz):
     """True when a flight of length ``s`` is stopped at the window checkpoint ``step``: it is longer,
     and no face comes first."""
-    return s > step and face_hit(gs, z, uz, step) < 0
-
-
-@njit(cache=True, inline="always")
-def move_to_face(gs, face, x, y, z, ux, uy, uz):
-    """The point where the flight from (x, y, z) along (ux, uy, uz) meets ``face``, on it exactly."""
-    t = distance_to_face(gs, face, z, uz)
-    return x + t * ux, y + t * uy, face_z(gs, face)
+    return s > step and flight_face(curved, gs, x, y, z, ux, uy, uz, step) < 0
 
 
 @njit(cache=True, inline="always")
@@ -233,7 +226,10 @@ def trace_batch(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
         streams[8 + i] = rng[i]
         streams[12 + i] = rng_t[i]
     buf_b = np.zeros_like(buf)
-    _trace(p, gv, tg, wp, streams[8:12], streams[12:16], n_photons, diag, buf_b, ctl, slot)
+    if gv[G_KIND] == SPHERE:
+        _trace(p, gv, tg, wp, streams[8:12], streams[12:16], n_photons, diag, buf_b, ctl, slot, True)
+    else:
+        _trace(p, gv, tg, wp, streams[8:12], streams[12:16], n_photons, diag, buf_b, ctl, slot, False)
     for i in range(4):
         rng[i] = streams[8 + i]
         rng_t[i] = streams[12 + i]
@@ -251,10 +247,14 @@ def _add_into(dst, src):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
+def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot, curved):
     """The walk of :func:`trace_batch`, on the arrays it is given: per photon launch, then hop,
     boundary (cross or reflect), drop, score, window, spin and roulette until it ends, then each
     copy it left waiting.
+
+    ``curved``: the walk for plane faces (False: the half-space and the slab) or for a curved body
+    (True: the sphere), compiled once for each as a literal (``numba.literally``), so that neither
+    walk carries the other's branches (:mod:`montecarlo.geometry`).
 
     Run control (int64 ``ctl``, shared with the caller while the kernel runs): the batch stops
     before its next photon once ``ctl[0]`` is non-zero (Ctrl-C, a time limit), and it writes the
@@ -300,6 +300,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     closed into the importance region of ``buf`` (:func:`~montecarlo.variance.pilot.close_visits`)
     once no more of its descendants are waiting. It draws no random numbers, so it changes no tally.
     """
+    literally(curved)
     sigma_t = p[P_SIGMA_T]
     albedo = p[P_ALBEDO]
     g = p[P_G]
@@ -313,6 +314,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
     implicit = p[P_IMPLICIT] != 0.0
     split = p[P_SPLIT] != 0.0
     gs = geometry_scalars(gv)
+    radius = gs[G_RADIUS]
     eta_below = gs[G_ETA_BELOW] if gs[G_KIND] == SLAB else eta
     eta_out_below = 1.0 / eta_below
     ux0 = p[P_UX0]
@@ -388,7 +390,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                     s = hop_length(sigma_t, rng)
                     f = 1.0
                 # ---- window checkpoint: a flight past the step stops there, unless a face comes first
-                checkpoint = stops_at_checkpoint(gs, s, step, z, uz)
+                checkpoint = stops_at_checkpoint(curved, gs, s, step, x, y, z, ux, uy, uz)
                 if checkpoint:
                     if guided:
                         f = guided_survival(x, y, z, ux, uy, uz, step, sigma_t, wp)
@@ -399,13 +401,17 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                     absorbed -= (f - 1.0) * w
                     roulette -= (f - 1.0) * w
                     w *= f
-                face = face_hit(gs, z, uz, s)
+                face = flight_face(curved, gs, x, y, z, ux, uy, uz, s)
                 if face >= 0:
                     # ---- boundary: move to the face, Fresnel from inside; cross or reflect
-                    x, y, z = move_to_face(gs, face, x, y, z, ux, uy, uz)
+                    if curved:
+                        x, y, z, cos_n = sphere_crossing(radius, x, y, z, ux, uy, uz)
+                    else:
+                        x, y, z = move_to_face(gs, face, x, y, z, ux, uy, uz)
+                        cos_n = face_normal_cos(face, ux, uy, uz)
                     boundary += 1
                     eta_face = eta if face == TOP else eta_below
-                    r = fresnel_unpolarized(face_normal_cos(face, ux, uy, uz), eta_out if face == TOP else eta_out_below)
+                    r = fresnel_unpolarized(cos_n, eta_out if face == TOP else eta_out_below)
                     e, w = cross_or_reflect(split, w, r, rng)
                     if e > 0.0:
                         # ---- score the exit
@@ -418,14 +424,17 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot):
                         else:
                             if face != TOP:
                                 transmitted += e
-                            u, v = surface_coordinates(face, x, y, z)
+                            u, v = sphere_chart(radius, x, y, z) if curved else (x, y)
                             covered = legs <= (images_top if face == TOP else images_bottom)
                             score_exit(face, u, v, ux, uy, uz, e, min(n, k_cls + 1) - 1, eta_face, covered, tg, buf)
                         if imp_on:
                             fam_score += e * exit_importance(face, x, y, wp)
                     if w == 0.0:
                         break
-                    uz = -uz  # a plane face reflects the normal component
+                    if curved:
+                        ux, uy, uz = sphere_reflect(radius, x, y, z, ux, uy, uz)
+                    else:
+                        uz = -uz  # a plane face reflects the normal component
                     legs += 1
                     if at_reflections:  # split a heavy photon, as at a checkpoint; the copies leave reflected
                         cell = collision_window(x, y, z, ux, uy, uz, wp)

@@ -48,12 +48,15 @@ ENERGY_NAMES = ("escaped", "absorbed", "cut_off", "specular", "roulette")
 #: the slab's parts of ``escaped`` kept apart: the diffuse transmittance (scattered at least once,
 #: out through the bottom face) and the unscattered beam out through either face
 SLAB_ENERGY_NAMES = ("transmitted", "unscattered_transmitted", "unscattered_reflected")
+#: the sphere's part of ``escaped`` kept apart: the beam that crosses it unscattered and leaves
+SPHERE_ENERGY_NAMES = ("unscattered",)
 
 
 def energy_names(geometry=None) -> tuple[str, ...]:
     """The energy balance of a run in ``geometry`` (None: the half-space): ``escaped`` is every weight
     that left, so escaped + absorbed + cut_off + specular = 1 in any geometry."""
-    return ENERGY_NAMES + (SLAB_ENERGY_NAMES if as_geometry(geometry).kind == "slab" else ())
+    kind = as_geometry(geometry).kind
+    return ENERGY_NAMES + {"slab": SLAB_ENERGY_NAMES, "sphere": SPHERE_ENERGY_NAMES}.get(kind, ())
 #: array name of the photons per batch (beside the ``<tally>/all/batch_sums``)
 BATCH_PHOTONS = "batch_photons"
 
@@ -224,7 +227,7 @@ class Result:
         if got is None:
             return None
         sums, n_b = got
-        area = self.tallies.areas()[tally]
+        area = self.tallies.areas(self.geometry)[tally]
         m, se = batch_means(sums, n_b)
         out = {"value": m / area, "stderr": se / area}
         if is_flagged(tally):

@@ -73,7 +73,7 @@ FIRST_ROUND_PER_BATCH = 1024
 
 _ENERGY_INDEX = {"escaped": D_ESCAPED, "absorbed": D_ABSORBED, "cut_off": D_CUT_OFF, "specular": D_SPECULAR,
                  "roulette": D_ROULETTE, "transmitted": D_TRANSMITTED, "unscattered_transmitted": D_UNSCATTERED_T,
-                 "unscattered_reflected": D_UNSCATTERED_R}
+                 "unscattered_reflected": D_UNSCATTERED_R, "unscattered": D_UNSCATTERED_R}
 
 
 class CutoffWarning(UserWarning):
@@ -178,9 +178,10 @@ def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
         photons = FIRST_ROUND_PER_BATCH * _check_int("batches", batches, 32)
     photons = _check_int("photons", photons, 1)
     seed = _check_int("seed", seed, 0)
-    tallies = TallySpec.default() if tallies is None else tallies
+    tallies = TallySpec.default(geometry) if tallies is None else tallies
     if not isinstance(tallies, TallySpec):
         raise ValueError(f"tallies must be a TallySpec; got {type(tallies).__name__}")
+    tallies.check_geometry(geometry)
     if target is not None and not any(is_spatial(t) for t in tallies.active()):
         raise ValueError("a target needs a spatial tally (plane_nee, plane_strip, plane_sector, radial or map2d); "
                          f"this run tallies {', '.join(tallies.active()) or 'only the total'}")
@@ -317,7 +318,7 @@ def _worst_total(plan: RunPlan, sums, n_b, sides) -> tuple[float, float]:
 
 def _target_values(plan: RunPlan, sums, n_b):
     """(value, stderr, heavy-tail flag) of the ``all`` view of each tally a target counts."""
-    areas = plan.tallies.areas()
+    areas = plan.tallies.areas(plan.geometry)
     out = {}
     for t in target_tallies(plan.names):
         s = sums[t].sum(axis=1)  # all orders
@@ -516,7 +517,7 @@ def reduce_rounds(plan: RunPlan, done: _Rounds) -> dict:
     n_b = done.diag[:, D_PHOTONS]
     W = tallies.view_weights()
     views = tallies.views()
-    areas = tallies.areas()
+    areas = tallies.areas(plan.geometry)
     arrays: dict[str, np.ndarray] = {BATCH_PHOTONS: np.asarray(n_b, dtype=np.int64)}
     kept = [t for t in plan.names if split_name(t)[0] == "total"] + target_tallies(plan.names)
     for t in plan.names:

@@ -92,6 +92,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from numba import njit
 
+from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.validation import require_finite, require_positive
 
 from .phase import hg_phase, spin
@@ -107,6 +108,8 @@ __all__ = [
     "DirectionHist",
     "DirectionByPosition",
     "TallySpec",
+    "SPHERE_TALLIES",
+    "sphere_areas",
     "score_exit",
     "nee_geometry",
     "nee_point",
@@ -452,9 +455,10 @@ class TallySpec:
         object.__setattr__(self, "orders", int(self.orders))
 
     @classmethod
-    def default(cls) -> "TallySpec":
+    def default(cls, geometry=None) -> "TallySpec":
         """Plane-of-incidence NEE bins (x in [-16.25, 16.25], 65 bins of 0.5, width 0.5) and radial
-        annuli (r in [0, 16.5], 33 bins).
+        annuli (r in [0, 16.5], 33 bins). On a sphere (which keeps no next-event tally) the analog
+        strip on the same bins and the same annuli, both cut to the arc length πR of its chart.
 
         NEE (method "mixture") rather than the analog strip: at sigma_s = 1, sigma_a = 0.01,
         theta_i = 45 the median figure of merit of the far bins (|x| in [8, 16]) was 9x the strip's,
@@ -462,6 +466,14 @@ class TallySpec:
         benchmarks/bench_tracer.py --tally. At g = 0.9, sigma_s = 10 with lateral splitting the two
         were even per photon and the strip cheaper.
         """
+        g = as_geometry(geometry)
+        if g.kind == "sphere":
+            k = min(32, int((g.arc_max - 0.25) // 0.5))  # strip bins 0.25 + 0.5 k from the entry point
+            m = min(33, int(g.arc_max // 0.5))
+            if k < 1 or m < 1:
+                raise ValueError(f"a {g.describe()} is too small for the default bins of 0.5: give tallies")
+            return cls(plane_strip=PlaneStrip((-0.25 - 0.5 * k, 0.25 + 0.5 * k, 2 * k + 1), 0.5),
+                       radial=Radial((0.0, 0.5 * m, m)))
         return cls(plane_nee=PlaneNEE((-16.25, 16.25, 65), 0.5), radial=Radial((0.0, 16.5, 33)))
 
     @property
@@ -536,14 +548,56 @@ class TallySpec:
         e = self.plane_nee.x.edges
         return float(math.hypot(max(abs(e[0]), abs(e[-1])), 0.5 * self.plane_nee.width))
 
-    def areas(self) -> dict[str, np.ndarray]:
+    def areas(self, geometry=None) -> dict[str, np.ndarray]:
         """Bin measure (area, or solid angle for the direction histogram, area x d(mu_o) x d(phi_o)
         for the direction-by-position bins) of each active tally, by its name on either face
-        (:func:`tally_name`)."""
+        (:func:`tally_name`); on a sphere the area of the sphere over each bin of its chart
+        (:func:`sphere_areas`)."""
+        g = as_geometry(geometry)
+        if g.kind == "sphere":
+            return sphere_areas(self, g)
         out = {"total": np.array(1.0)}
         for name in self.active():
             out[name] = getattr(self, name).area()
         return {**out, **{tally_name(n, "transmit"): a for n, a in out.items()}}
+
+    def check_geometry(self, geometry=None) -> None:
+        """``ValueError`` in one line for a tally that ``geometry`` cannot hold: on a sphere the
+        next-event and sector tallies (their estimates and bins are those of a plane) and the
+        direction tallies (they bin directions against +z, not the local normal), and a bin that
+        lies beyond the sphere's chart (arc length πR from the entry point)."""
+        g = as_geometry(geometry)
+        if g.kind != "sphere":
+            return
+        bad = [n for n in self.active() if n not in SPHERE_TALLIES]
+        if bad:
+            raise ValueError(f"tally {bad[0]} cannot serve a {g.describe()}: a sphere keeps "
+                             f"{', '.join(SPHERE_TALLIES)} only")
+        for name, a in sphere_areas(self, g).items():
+            if np.any(~(a > 0.0)):
+                raise ValueError(f"tally {name} has bins beyond the {g.describe()}'s chart: its bins must lie "
+                                 f"within the arc length πR = {g.arc_max:.6g} of the entry point")
+
+
+#: the tallies a sphere keeps, in the chart of :class:`bssrdf_ref.geometry.Sphere`
+SPHERE_TALLIES = ("plane_strip", "radial", "map2d")
+
+
+def sphere_areas(spec: TallySpec, sphere) -> dict[str, np.ndarray]:
+    """The area of ``sphere`` over each bin of the tallies of ``spec`` (the chart's strip |v| < w/2
+    over [u_k, u_k+1], annuli in ρ, rectangles of (u, v); :class:`bssrdf_ref.geometry.Sphere`); the
+    total's measure 1. A tally a sphere does not keep has no entry."""
+    out = {"total": np.array(1.0)}
+    if spec.plane_strip is not None:
+        e, h = spec.plane_strip.x.edges, 0.5 * spec.plane_strip.width
+        out["plane_strip"] = sphere.cell_area(e[:-1], e[1:], -h, h)
+    if spec.radial is not None:
+        e = spec.radial.r.edges
+        out["radial"] = sphere.annulus_area(e[:-1], e[1:])
+    if spec.map2d is not None:
+        ex, ey = spec.map2d.x.edges, spec.map2d.y.edges
+        out["map2d"] = sphere.cell_area(ex[:-1, None], ex[1:, None], ey[None, :-1], ey[None, 1:])
+    return out
 
 
 #: prefix of a tally's name on the bottom face of a slab (the side ``transmit``)
