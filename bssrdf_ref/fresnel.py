@@ -40,6 +40,7 @@ __all__ = [
     "fresnel_transmittance",
     "refracted_cos",
     "refracted_direction",
+    "refracted_vector",
     "entry_transmittance",
     "fresnel_moment",
     "fresnel_moment_fit",
@@ -119,6 +120,29 @@ def refracted_direction(theta_i_deg: float, eta: float) -> np.ndarray:
     if s >= 1.0:
         raise ValueError("theta_i is past the critical angle for this eta: no light enters")
     return np.array([s, 0.0, -math.sqrt(1.0 - s * s)])
+
+
+def refracted_vector(w, n, eta: float) -> np.ndarray:
+    """Snell's law in vector form: the direction ω12 inside of a ray travelling along the unit
+    vector ``w`` into a surface of outward unit normal ``n``, ``eta`` = n_medium / n_outside.
+
+    ω12 = w_t / η - cos θt n, with w_t = w + cos θi n the tangential part of ``w`` (cos θi = -w·n)
+    and cos θt = sqrt(1 - |w_t / η|²); on DESIGN §1's plane (n = +z, w = (sin θi, 0, -cos θi)) it
+    is :func:`refracted_direction` to round-off. ``ValueError`` past the critical angle.
+
+    Examples
+    --------
+    >>> refracted_vector([0.0, 0.0, -1.0], [0.0, 0.0, 1.0], 1.3)
+    array([ 0.,  0., -1.])
+    """
+    eta = _check_eta(eta)
+    w, n = np.asarray(w, dtype=np.float64), np.asarray(n, dtype=np.float64)
+    cos_i = -float(np.dot(w, n))
+    s = (w + cos_i * n) / eta
+    s2 = float(np.dot(s, s))
+    if s2 >= 1.0:
+        raise ValueError("the ray is past the critical angle for this eta: no light enters")
+    return s - math.sqrt(1.0 - s2) * n
 
 
 def entry_transmittance(theta_i_deg: float, eta: float) -> float:

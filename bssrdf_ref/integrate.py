@@ -57,6 +57,9 @@ def plane_integral(model, medium: Medium, theta_i: float = 0.0, azimuth_panels: 
     grazing incidence (tests/test_integrate.py holds 1e-5); four times the panels cost four times
     as much (0.2 s a total) for nothing the totals' 0.1% comparisons can see.
     """
+    if getattr(geometry, "kind", None) == "sphere":
+        raise ValueError(f"geometry must be flat for plane_integral (a half-space or a slab); got a "
+                         f"{geometry.describe()}, whose surface integral needs its area element")
     r, wr = radial_nodes(medium)
     if geometry is not None:
         def rd(m, x, y, t):

@@ -25,6 +25,15 @@ a quarter of the bin's largest) are quartered, and the loop goes on until every 
 converged or the budget (``max_levels`` quarterings of one cell, ``max_cells`` cells in all)
 is spent, after which a warning names the bins that were not.
 
+The sphere's bins
+-----------------
+On a :class:`bssrdf_ref.geometry.Sphere` a bin is a region of its surface chart (u, v) and its
+value is per unit area of the sphere: avg = ∫_bin f J du dv / ∫_bin J du dv, J the chart's area
+element (:meth:`~bssrdf_ref.geometry.Sphere.jacobian`). :func:`sphere_strip_averages` (the
+great-circle strip, u bins × |v| < w/2), :func:`sphere_annulus_averages` (annuli in the arc
+length ρ, integrated in (ρ, φ)) and :func:`sphere_cell_averages` (map cells) run the same rule
+on f·J and divide by the sphere's area of the bin (``cell_area``, ``annulus_area``).
+
 References
 ----------
 P. J. Davis, P. Rabinowitz, *Methods of Numerical Integration*, 2nd ed., Academic Press 1984,
@@ -48,7 +57,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BinAverages", "BinAverageWarning", "bin_averages", "RTOL", "SE_FRAC", "NODES", "SAFETY"]
+__all__ = ["BinAverages", "BinAverageWarning", "bin_averages", "sphere_strip_averages", "sphere_annulus_averages",
+           "sphere_cell_averages", "RTOL", "SE_FRAC", "NODES", "SAFETY"]
 
 #: default relative accuracy of a bin average
 RTOL = 1e-3
@@ -129,22 +139,178 @@ def bin_averages(f, x_edges, half_width: float, stderr=None, rtol: float = RTOL,
     infinite entries count as none. ``atol`` defaults to 1e-12 of the largest |average|.
     A non-finite value of ``f`` in a bin makes that bin's average NaN (it never converges).
     """
-    e = np.asarray(x_edges, dtype=float)
+    e = _check_edges("x_edges", x_edges)
+    _check_half_width(half_width)
+    _check_rtol(rtol, se_frac)
+    cells, owner = _initial_cells(e, half_width)
+    area = np.diff(e) * half_width
+    return _adaptive(f, cells, owner, area, stderr, rtol, se_frac, atol, nodes, max_levels, max_cells,
+                     lambda k: f"x in [{e[k]:g}, {e[k + 1]:g}]")
+
+
+# ---- the sphere's bins ---------------------------------------------------------------------------
+def sphere_strip_averages(f, sphere, u_edges, half_width: float, stderr=None, rtol: float = RTOL,
+                          se_frac: float = SE_FRAC, atol: float | None = None, nodes: int = NODES,
+                          max_levels: int = 24, max_cells: int = 400_000) -> BinAverages:
+    """Averages of ``f(u, v)`` over the sphere's strip bins, u in [u_k, u_{k+1}], |v| < w/2 of the
+    chart (:class:`bssrdf_ref.geometry.Sphere`), per unit area of the sphere:
+
+        avg_k = ∫_bin f J du dv / ∫_bin J du dv,    J = ``sphere.jacobian``,
+
+    the quantity the tracer's great-circle strip tally scores (escaped weight over the sphere's area
+    of the bin). ``f`` is a function of the chart coordinates with f(u, v) = f(u, -v) (every model:
+    the beam lies in the plane v = 0), so each bin is integrated over v in [0, w/2], by the
+    adaptive rule of the module docstring on f·J; the denominator is ``sphere.cell_area``. Chart
+    points beyond the antipode (ρ > πR, where J = 0) are never passed to ``f``. As R → ∞ this is
+    :func:`bin_averages`. Arguments as there; ``ValueError`` for a bin wholly beyond ρ = πR.
+
+    Examples
+    --------
+    >>> from bssrdf_ref.geometry import Sphere
+    >>> res = sphere_strip_averages(lambda u, v: 2.0 + 0.0 * u, Sphere(3.0), np.array([0.0, 1.0, 2.0]), 0.25)
+    >>> bool(np.all(np.abs(res.values - 2.0) <= res.errors))
+    True
+    """
+    e = _check_edges("u_edges", u_edges)
+    _check_half_width(half_width)
+    _check_rtol(rtol, se_frac)
+    cells, owner = _initial_cells(e, half_width)
+    area = _sphere_area(sphere.cell_area(e[:-1], e[1:], 0.0, half_width), "u_edges", sphere)
+    return _adaptive(_times_jacobian(f, sphere), cells, owner, area, stderr, rtol, se_frac, atol, nodes,
+                     max_levels, max_cells, lambda k: f"u in [{e[k]:g}, {e[k + 1]:g}]")
+
+
+def sphere_annulus_averages(f, sphere, rho_edges, stderr=None, rtol: float = RTOL, se_frac: float = SE_FRAC,
+                            atol: float | None = None, nodes: int = NODES, max_levels: int = 24,
+                            max_cells: int = 400_000) -> BinAverages:
+    """Averages of ``f(u, v)`` over the sphere's annuli ρ = sqrt(u² + v²) in [ρ_k, ρ_{k+1}] (arc
+    length from the entry point), per unit area of the sphere: ∫ f J du dv / ∫ J du dv, the
+    denominator ``sphere.annulus_area``, what the tracer's radial tally scores.
+
+    The annulus is integrated in the polar chart coordinates (ρ, φ), du dv = ρ dρ dφ, over
+    φ in [0, π] (f(u, v) = f(u, -v)), by the adaptive rule of the module docstring on
+    f(ρ cos φ, ρ sin φ) J ρ. Arguments as :func:`sphere_strip_averages`.
+
+    Examples
+    --------
+    >>> from bssrdf_ref.geometry import Sphere
+    >>> res = sphere_annulus_averages(lambda u, v: 1.0 + 0.0 * u, Sphere(2.0), np.array([0.0, 0.5, 6.0]))
+    >>> bool(np.all(np.abs(res.values - 1.0) <= res.errors))
+    True
+    """
+    e = _check_edges("rho_edges", rho_edges)
+    if e[0] < 0.0:
+        raise ValueError(f"rho_edges must be >= 0 (arc lengths from the entry point); got {e[0]:g}")
+    _check_rtol(rtol, se_frac)
+    nb = e.size - 1
+    cells = np.stack([e[:-1], e[1:], np.zeros(nb), np.full(nb, np.pi)], axis=1)
+    area = _sphere_area(0.5 * sphere.annulus_area(e[:-1], e[1:]), "rho_edges", sphere)
+    g = _times_jacobian(f, sphere)
+
+    def polar(rho, phi):
+        return g(rho * np.cos(phi), rho * np.sin(phi)) * rho
+
+    return _adaptive(polar, cells, np.arange(nb), area, stderr, rtol, se_frac, atol, nodes, max_levels,
+                     max_cells, lambda k: f"rho in [{e[k]:g}, {e[k + 1]:g}]")
+
+
+def sphere_cell_averages(f, sphere, u_edges, v_edges, stderr=None, rtol: float = RTOL, se_frac: float = SE_FRAC,
+                         atol: float | None = None, nodes: int = NODES, max_levels: int = 24,
+                         max_cells: int = 400_000) -> BinAverages:
+    """Averages of ``f(u, v)`` over the sphere's map cells [u_i, u_{i+1}] × [v_j, v_{j+1}] of the
+    chart, per unit area of the sphere: ∫ f J du dv / ``sphere.cell_area``, what the tracer's map
+    tally scores. No symmetry is assumed; a cell whose edges straddle u = 0 or v = 0 is split
+    there (the entry point's singularity at a corner). The results have shape (n_u, n_v);
+    ``stderr`` is None or of that shape. Arguments otherwise as :func:`sphere_strip_averages`.
+
+    Examples
+    --------
+    >>> from bssrdf_ref.geometry import Sphere
+    >>> res = sphere_cell_averages(lambda u, v: 3.0 + 0.0 * u, Sphere(1.0), [-1.0, 0.0, 1.0], [-0.5, 0.5])
+    >>> res.values.shape, bool(np.all(np.abs(res.values - 3.0) <= res.errors))
+    ((2, 1), True)
+    """
+    eu, ev = _check_edges("u_edges", u_edges), _check_edges("v_edges", v_edges)
+    _check_rtol(rtol, se_frac)
+    nu, nv = eu.size - 1, ev.size - 1
+    u0, v0 = np.meshgrid(eu[:-1], ev[:-1], indexing="ij")
+    u1, v1 = np.meshgrid(eu[1:], ev[1:], indexing="ij")
+    cells = np.stack([u0.ravel(), u1.ravel(), v0.ravel(), v1.ravel()], axis=1)
+    owner = np.arange(nu * nv)
+    for axis in (0, 2):  # split at u = 0, then at v = 0
+        lo, hi = cells[:, axis], cells[:, axis + 1]
+        cut = (lo < 0.0) & (hi > 0.0)
+        left, right = cells.copy(), cells[cut].copy()
+        left[cut, axis + 1] = 0.0
+        right[:, axis] = 0.0
+        cells, owner = np.concatenate([left, right]), np.concatenate([owner, owner[cut]])
+    area = _sphere_area(sphere.cell_area(u0, u1, v0, v1).ravel(), "u_edges and v_edges", sphere)
+    se = None if stderr is None else np.asarray(stderr, dtype=float)
+    if se is not None and se.shape != (nu, nv):
+        raise ValueError(f"stderr must have one value per map cell ({nu}, {nv}); got shape {se.shape}")
+
+    def where(k):
+        i, j = divmod(k, nv)
+        return f"u in [{eu[i]:g}, {eu[i + 1]:g}], v in [{ev[j]:g}, {ev[j + 1]:g}]"
+
+    res = _adaptive(_times_jacobian(f, sphere), cells, owner, area, None if se is None else se.ravel(), rtol,
+                    se_frac, atol, nodes, max_levels, max_cells, where)
+    return BinAverages(res.values.reshape(nu, nv), res.errors.reshape(nu, nv), res.tolerance.reshape(nu, nv),
+                       res.evaluations, res.converged.reshape(nu, nv))
+
+
+def _times_jacobian(f, sphere):
+    """(u, v) -> f(u, v) J(u, v); points beyond ρ = πR (J = 0) are moved onto ρ = πR before ``f``
+    sees them, so that ``f`` is asked only for points of the sphere."""
+    rho_max = sphere.arc_max
+
+    def g(u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+        rho = np.hypot(u, v)
+        s = np.where(rho > rho_max, rho_max / np.where(rho > 0.0, rho, 1.0), 1.0)
+        return np.asarray(f(u * s, v * s), dtype=float) * sphere.jacobian(u, v)
+
+    return g
+
+
+def _sphere_area(area, name: str, sphere) -> np.ndarray:
+    area = np.asarray(area, dtype=float)
+    if np.any(area <= 0.0):
+        raise ValueError(f"{name} must give bins on the sphere: every bin within the arc length "
+                         f"πR = {sphere.arc_max:g} of the entry point")
+    return area
+
+
+# ---- the rule ------------------------------------------------------------------------------------
+def _check_edges(name: str, edges) -> np.ndarray:
+    e = np.asarray(edges, dtype=float)
     if e.ndim != 1 or e.size < 2 or not np.all(np.isfinite(e)) or np.any(np.diff(e) <= 0):
-        raise ValueError("x_edges must be finite and strictly increasing, at least two of them")
+        raise ValueError(f"{name} must be finite and strictly increasing, at least two of them")
+    return e
+
+
+def _check_half_width(half_width) -> None:
     if not (np.isfinite(half_width) and half_width > 0):
         raise ValueError(f"half_width must be finite and > 0; got {half_width!r}")
+
+
+def _check_rtol(rtol, se_frac) -> None:
     if not (rtol > 0 and se_frac >= 0):
         raise ValueError(f"rtol must be > 0 and se_frac >= 0; got {rtol!r}, {se_frac!r}")
-    nb = e.size - 1
+
+
+def _adaptive(f, cells, owner, area, stderr, rtol, se_frac, atol, nodes, max_levels, max_cells,
+              where) -> BinAverages:
+    """The adaptive rule of the module docstring: ∫ f over the initial ``cells`` (rows x0, x1, y0,
+    y1), summed per bin (``owner``), divided by the bins' ``area``; ``where(k)`` names bin k in
+    the warnings."""
+    nb = area.size
     se = np.zeros(nb) if stderr is None else np.asarray(stderr, dtype=float)
     if se.shape != (nb,):
         raise ValueError(f"stderr must have one value per bin ({nb}); got shape {se.shape}")
     se = np.where(np.isfinite(se) & (se > 0), se, 0.0)
     t, w = _rule(nodes)
-    area = np.diff(e) * half_width
 
-    cells, owner = _initial_cells(e, half_width)
     coarse = _integrate(f, cells, t, w)
     kids = _quarter(cells)
     kid_vals = _integrate(f, kids, t, w)
@@ -190,13 +356,13 @@ def bin_averages(f, x_edges, half_width: float, stderr=None, rtol: float = RTOL,
     values = np.where(finite, avg, np.nan)
     if not finite.all():
         bad = np.nonzero(~finite)[0]
-        warnings.warn(f"the function is not finite in {bad.size} of {nb} bins (first: x in [{e[bad[0]]:g}, "
-                      f"{e[bad[0] + 1]:g}]); their averages are NaN", BinAverageWarning, stacklevel=2)
+        warnings.warn(f"the function is not finite in {bad.size} of {nb} bins (first: {where(bad[0])}); their "
+                      f"averages are NaN", BinAverageWarning, stacklevel=3)
     slow = np.nonzero(~converged & finite)[0]
     if slow.size:
         k = slow[0]
         warnings.warn(f"bin average not converged in {slow.size} of {nb} bins within {max_levels} levels and "
-                      f"{max_cells} cells (first: x in [{e[k]:g}, {e[k + 1]:g}], estimated error "
+                      f"{max_cells} cells (first: {where(k)}, estimated error "
                       f"{total_err[k] / area[k]:.3g}, tolerance {tol[k] / area[k]:.3g})", BinAverageWarning,
-                      stacklevel=2)
+                      stacklevel=3)
     return BinAverages(values, total_err / area, tol / area, evaluations, converged)

@@ -18,6 +18,16 @@ derived for another geometry lists its kind in ``geometries`` and implements ``_
 model evaluated on a geometry it was not derived for gives its half-space reflectance as it is
 and says so with a :class:`DomainWarning` ("ignores the slab's thickness"); it has no
 transmittance, and asking for one is a ``ValueError``, never a made-up number.
+
+Curved surfaces (a :class:`~bssrdf_ref.geometry.Sphere`). A model is evaluated between two
+surface points through :meth:`Model.exitance_between` (x_i, n_i, ω_i; x_o, n_o), which a model
+offers by implementing ``_exitance_between``: a :class:`RadialModel` at the chord |x_o - x_i|
+(what renderers do, pbrt's ``Sr(|po - pi|)``), a directional plane model through
+:meth:`Model._rd_at_chord`, the directional dipole with its own geometry. On a sphere
+:meth:`Model.exitance` maps the chart point (u, v) to x_o, n_o and the beam to x_i = 0,
+n_i = +z, ω_i = (sin θi, 0, -cos θi). A model with no two-point evaluation (a plug-in written
+against ``rd`` alone) is refused on a curved surface with a ``ValueError``, never evaluated as if
+the surface were flat.
 """
 
 from __future__ import annotations
@@ -31,7 +41,11 @@ from ..geometry import as_geometry, check_side
 from ..medium import Medium
 from ..validation import as_float_arrays, check_theta_i
 
-__all__ = ["Model", "RadialModel", "DomainWarning"]
+__all__ = ["Model", "RadialModel", "DomainWarning", "CURVED", "beam_entry"]
+
+#: geometry kinds whose surface is curved: a model is evaluated there between two surface points
+CURVED = ("sphere",)
+_KIND_WORDS = {"halfspace": "plane (half-space)", "slab": "slab"}
 
 
 class DomainWarning(UserWarning):
@@ -64,6 +78,8 @@ class Model:
     orders: str = "all"
     directional: bool = False
     geometries: tuple = ("halfspace",)
+    #: how :meth:`exitance_between` evaluates the model on a curved surface, in words
+    curved_rule: str = ""
 
     # ---- public API -----------------------------------------------------------------------
     def rd(self, medium: Medium, x, y=0.0, theta_i: float = 0.0) -> np.ndarray:
@@ -86,11 +102,16 @@ class Model:
         :meth:`rd`); ``side`` is ``"reflect"`` (the top face, Rd) or ``"transmit"`` (the bottom
         face of a slab, Tt, at (x, y) under the entry point). On a geometry the model was not
         derived for it gives its half-space reflectance with a :class:`DomainWarning`, and a
-        ``ValueError`` for a side it lacks (:meth:`supports`).
+        ``ValueError`` for a side it lacks (:meth:`supports`). On a curved geometry (:data:`CURVED`,
+        the sphere) ``x``, ``y`` are the chart coordinates (u, v) of the exit point, and the model is
+        evaluated between the beam's entry and that point (:meth:`exitance_between`); a model with
+        no such evaluation is a ``ValueError``.
         """
         g = self._check_geometry(geometry, side)
         if g.kind == "halfspace":
             return self.rd(medium, x, y, theta_i)
+        if g.kind in CURVED and g.kind not in self.geometries:
+            return self._exitance_on_surface(medium, x, y, theta_i, g)
         if g.kind not in self.geometries:
             self._warn_geometry(g)
             return self.rd(medium, x, y, theta_i)
@@ -106,6 +127,8 @@ class Model:
         reflecting side) its half-space reflectance, which ignores the geometry."""
         g = as_geometry(geometry)
         check_side(g, side)
+        if g.kind in CURVED and g.kind not in self.geometries:
+            return self.has_exitance_between
         return side == "reflect" or g.kind in self.geometries
 
     def derived_for(self, geometry=None) -> bool:
@@ -115,8 +138,11 @@ class Model:
     def total_on(self, medium: Medium, theta_i: float = 0.0, geometry=None, side: str = "reflect") -> float:
         """Closed-form integral of :meth:`exitance` over ``side`` of ``geometry``; on a geometry
         the model was not derived for, its half-space :meth:`total` with a :class:`DomainWarning`.
-        ``NotImplementedError`` when there is no closed form (:meth:`has_total_on`)."""
+        ``NotImplementedError`` when there is no closed form (:meth:`has_total_on`), as on a curved
+        geometry the model was not derived for (the half-space total is not the sphere's)."""
         g = self._check_geometry(geometry, side)
+        if g.kind in CURVED and g.kind not in self.geometries:
+            raise NotImplementedError(f"model {self.name!r} has no closed-form total on a {g.describe()}")
         if g.kind == "halfspace" or g.kind not in self.geometries:
             if g.kind != "halfspace":
                 self._warn_geometry(g)
@@ -130,9 +156,62 @@ class Model:
     def has_total_on(self, geometry=None) -> bool:
         """True when :meth:`total_on` has a closed form on ``geometry``."""
         g = as_geometry(geometry)
+        if g.kind in CURVED and g.kind not in self.geometries:
+            return False
         if g.kind == "halfspace" or g.kind not in self.geometries:
             return self.has_total
         return type(self)._total_on is not Model._total_on
+
+    def exitance_between(self, medium: Medium, xi, ni, wi, xo, no) -> np.ndarray:
+        """Exitance per unit area at ``xo`` per unit incident power (DESIGN §1), for a beam that
+        enters the surface at ``xi``, between two points of any surface.
+
+        Parameters
+        ----------
+        medium : Medium
+        xi, ni, wi : array_like, shape (3,)
+            The entry point, the outward unit normal there, and the beam's unit direction of travel
+            outside the surface (-ωi·ni = cos θi in (0, 1], θi < 90°).
+        xo, no : array_like, shape (..., 3)
+            Exit points and their outward unit normals, broadcast against each other.
+
+        Returns
+        -------
+        ndarray of shape (...): radiant exitance at ``xo`` summed over the exit directions (the
+        hemisphere about ``no``), the specular reflection at ``xi`` excluded. On DESIGN §1's plane
+        (xi = 0, ni = no = +z, xo = (x, y, 0)) it is :meth:`rd`.
+
+        ``ValueError`` for a model that has no evaluation between two points
+        (:attr:`has_exitance_between`: a plane model implementing ``rd`` alone), or bad input.
+
+        Examples
+        --------
+        >>> from bssrdf_ref import Medium
+        >>> from bssrdf_ref.models import get_model
+        >>> m, z = Medium(1.0, 0.01), [0.0, 0.0, 1.0]
+        >>> dd = get_model("directional-dipole")
+        >>> a = dd.exitance_between(m, [0, 0, 0], z, [0, 0, -1], [2.0, 0, 0], z)
+        >>> bool(abs(a / dd.rd(m, 2.0) - 1) < 1e-12)
+        True
+        """
+        self._check_medium(medium)
+        if not self.has_exitance_between:
+            raise ValueError(f"model {self.name} has no evaluation between two surface points: it is "
+                             f"evaluated on the {self._flat_kinds()} only")
+        xi, ni, wi = (_vector(n, v, unit=(n != "xi")) for n, v in (("xi", xi), ("ni", ni), ("wi", wi)))
+        cos_i = -float(np.dot(wi, ni))
+        if not cos_i > 0.0:
+            raise ValueError(f"wi must travel into the surface at xi: -wi·ni in (0, 1]; got {cos_i:g}")
+        theta_i = check_theta_i(math.degrees(math.acos(min(cos_i, 1.0))))
+        xo, no = _points(xo, no)
+        self._warn_domain(medium, theta_i)
+        return self._between(medium, xi, ni, wi, xo, no, theta_i)
+
+    @property
+    def has_exitance_between(self) -> bool:
+        """True when the model is evaluated between two surface points (:meth:`exitance_between`),
+        and so on a curved geometry."""
+        return type(self)._exitance_between is not Model._exitance_between
 
     @property
     def has_total(self) -> bool:
@@ -167,6 +246,53 @@ class Model:
     def _total_on(self, medium: Medium, theta_i: float, geometry, side: str) -> float:
         raise NotImplementedError(f"model {self.name!r} has no closed-form total on a {geometry.describe()}")
 
+    def _exitance_between(self, medium: Medium, xi: np.ndarray, ni: np.ndarray, wi: np.ndarray, xo: np.ndarray,
+                          no: np.ndarray, theta_i: float) -> np.ndarray:
+        """The exitance at ``xo`` (..., 3), normals ``no`` (..., 3), for the beam ``wi`` entering
+        at ``xi`` (normal ``ni``) at incidence ``theta_i`` (degrees, = arccos(-wi·ni)); validated."""
+        raise NotImplementedError
+
+    def _rd_at_chord(self, medium: Medium, xi, ni, wi, xo, theta_i: float) -> np.ndarray:
+        """The plane model ``_rd`` at the chord: at the plane point (x, y) = r (cos φ, sin φ), r =
+        |xo - xi| the chord length and φ the chord's azimuth about ``ni`` from the plane of
+        incidence (ê1 the tangential part of ``wi``, forward; ê2 = ni × ê1). A chord along ``ni``
+        (no azimuth, the antipode of a sphere) is taken at φ = 0, and at normal incidence ê1 is
+        any tangent (the plane model is then radially symmetric): stated choices.
+
+        On a sphere hit at P = 0 this is r = |xo| and φ the chart azimuth atan2(v, u); on the
+        plane it is (x, y) itself."""
+        d = xo - xi
+        r = np.sqrt(np.sum(d * d, axis=-1))
+        e1, e2 = _tangent_frame(ni, wi)
+        a, b = d @ e1, d @ e2
+        lat = np.sqrt(a * a + b * b)
+        safe = np.where(lat > 1e-12 * r, lat, 1.0)
+        x = np.where(lat > 1e-12 * r, r * a / safe, r)
+        y = np.where(lat > 1e-12 * r, r * b / safe, 0.0)
+        return self._rd(medium, x, y, theta_i)
+
+    def _between(self, medium, xi, ni, wi, xo, no, theta_i) -> np.ndarray:
+        shape = np.broadcast_shapes(xo.shape, no.shape)[:-1]
+        out = np.asarray(self._exitance_between(medium, xi, ni, wi, xo, no, theta_i), dtype=np.float64)
+        return np.broadcast_to(out, shape).copy() if out.shape != shape else out
+
+    def _flat_kinds(self) -> str:
+        return " and the ".join(_KIND_WORDS.get(k, k) for k in self.geometries)
+
+    def _exitance_on_surface(self, medium, u, v, theta_i, geometry) -> np.ndarray:
+        """:meth:`exitance` on a curved ``geometry``: the chart point (u, v) is the exit point
+        x_o = ``geometry.point(u, v)``, n_o = ``geometry.normal(u, v)``; the beam enters at
+        :func:`beam_entry`."""
+        if not self.has_exitance_between:
+            raise ValueError(f"model {self.name} has no evaluation on a {geometry.describe()}: it is evaluated "
+                             f"on the {self._flat_kinds()} only, not between two points of a curved surface")
+        self._check_medium(medium)
+        theta_i = check_theta_i(theta_i)
+        ua, va = as_float_arrays(u, v)
+        xo, no = geometry.point(ua, va), geometry.normal(ua, va)
+        self._warn_domain(medium, theta_i)
+        return self._between(medium, *beam_entry(theta_i), xo, no, theta_i)
+
     # ---- helpers --------------------------------------------------------------------------
     @staticmethod
     def _check_medium(medium):
@@ -184,6 +310,11 @@ class Model:
         g = as_geometry(geometry)
         if g.kind in self.geometries:
             return []
+        if g.kind in CURVED:
+            if not self.has_exitance_between:
+                return [f"a plane model on a {g.describe()}: it has no evaluation between two surface points"]
+            return [f"a half-space model on a {g.describe()}: evaluated between the two surface points "
+                    f"({self.curved_rule})"]
         return [f"a half-space model on a {g.describe()}: its reflectance ignores the {g.kind}'s "
                 f"{'thickness' if g.kind == 'slab' else 'shape'}, and it has no transmittance"]
 
@@ -206,7 +337,14 @@ class Model:
 
 
 class RadialModel(Model):
-    """A model whose Rd depends on r = sqrt(x² + y²) only, scaled by the entry transmittance."""
+    """A model whose Rd depends on r = sqrt(x² + y²) only, scaled by the entry transmittance.
+
+    Between two surface points (:meth:`Model.exitance_between`, a curved surface) it is evaluated
+    at the chord r = |x_o - x_i|, as renderers do (pbrt's ``Sr(|po - pi|)``): a stated choice,
+    blind to the curvature and to the normal at x_o.
+    """
+
+    curved_rule = "the plane profile at the chord |x_o - x_i|"
 
     def _rd(self, medium, x, y, theta_i):
         return self._rd_radial(medium, np.sqrt(x * x + y * y), theta_i)  # faster than np.hypot
@@ -227,6 +365,18 @@ class RadialModel(Model):
     def _exitance_on(self, medium, x, y, theta_i, geometry, side):
         return self._radial_on(medium, np.sqrt(x * x + y * y), theta_i, geometry, side)
 
+    def _exitance_between(self, medium, xi, ni, wi, xo, no, theta_i):
+        """The plane profile at the chord r = |xo - xi| (renderers' rule, pbrt's Sr(|po - pi|)); a
+        stated choice: the surface's curvature and ``no`` are ignored, θi enters as on the plane."""
+        d = xo - xi
+        return self._rd_radial(medium, np.sqrt(np.sum(d * d, axis=-1)), theta_i)
+
+    @property
+    def has_exitance_between(self) -> bool:
+        """True once the radial profile is implemented (``_rd_radial``): it is evaluated at the chord."""
+        cls = type(self)
+        return cls._rd_radial is not RadialModel._rd_radial or cls._exitance_between is not RadialModel._exitance_between
+
     def _radial_on(self, medium: Medium, r: np.ndarray, theta_i: float, geometry, side: str) -> np.ndarray:
         """The exitance at distance r from the point under (``transmit``) or at (``reflect``) the entry."""
         raise NotImplementedError
@@ -235,3 +385,48 @@ class RadialModel(Model):
 def cos_theta(theta_i_deg: float) -> float:
     """cos θi for θi in degrees."""
     return math.cos(math.radians(theta_i_deg))
+
+
+def beam_entry(theta_i_deg: float):
+    """(x_i, n_i, ω_i) of DESIGN §1's beam: it hits the origin, where the outward normal is +z,
+    travelling (sin θi, 0, -cos θi); the entry of every geometry (the sphere's P)."""
+    t = math.radians(theta_i_deg)
+    return np.zeros(3), np.array([0.0, 0.0, 1.0]), np.array([math.sin(t), 0.0, -math.cos(t)])
+
+
+def _tangent_frame(n: np.ndarray, w: np.ndarray):
+    """(ê1, ê2): ê1 the unit tangential part of ``w`` at normal ``n`` (forward in the plane of
+    incidence), ê2 = n × ê1; at normal incidence ê1 is the tangent nearest the x axis."""
+    t = w - np.dot(w, n) * n
+    tl = math.sqrt(float(np.dot(t, t)))
+    if tl <= 1e-12:
+        axis = np.eye(3)[int(np.argmin(np.abs(n)))]
+        t = axis - np.dot(axis, n) * n
+        tl = math.sqrt(float(np.dot(t, t)))
+    e1 = t / tl
+    return e1, np.cross(n, e1)
+
+
+def _vector(name: str, value, unit: bool) -> np.ndarray:
+    """One finite 3-vector (a unit one when ``unit``, to 1e-9); ``ValueError`` naming it otherwise."""
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be one finite 3-vector; got shape {a.shape}")
+    if unit and abs(float(np.dot(a, a)) - 1.0) > 1e-9:
+        raise ValueError(f"{name} must be a unit vector; got length {math.sqrt(float(np.dot(a, a))):g}")
+    return a
+
+
+def _points(xo, no):
+    """Exit points and unit normals, float arrays of shape (..., 3); ``ValueError`` otherwise."""
+    xo, no = np.asarray(xo, dtype=np.float64), np.asarray(no, dtype=np.float64)
+    for name, a in (("xo", xo), ("no", no)):
+        if a.shape[-1:] != (3,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} must be finite, of shape (..., 3); got shape {a.shape}")
+    if np.any(np.abs(np.sum(no * no, axis=-1) - 1.0) > 1e-9):
+        raise ValueError("no must hold unit vectors")
+    try:
+        np.broadcast_shapes(xo.shape, no.shape)
+    except ValueError:
+        raise ValueError(f"xo and no must broadcast against each other; got shapes {xo.shape}, {no.shape}") from None
+    return xo, no

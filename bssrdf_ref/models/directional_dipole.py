@@ -18,7 +18,9 @@ The published BSSRDF (TOG §3, slides 7-8 and 18) is
 
 * ω12: the refracted incident direction (slide 18); here :func:`bssrdf_ref.fresnel.refracted_direction`.
 * n_i* = x̂ × (n_i × x)/|n_i × x|, or n_i where xo = xi (slide 15). We also use n_i where
-  n_i × x vanishes for xo ≠ xi (xo straight above/below xi; never on our plane).
+  n_i × x vanishes for xo ≠ xi (|n_i × x| <= 1e-12 |x|: xo straight above/below xi, the
+  antipode of a sphere's entry point; never on our plane): a stated choice, as the slides and
+  the authors' code leave n_i* undefined there (a zero vector normalised).
 * xv = xi + 2A d_e n_i*, d_v = |xo - xv|, ωv = ω12 - 2(ω12·n_i*) n_i* (slides 15, 18).
 * d_r (slides 16-18): μ0 = -n_o·ω12; front-lit (μ0 > 0)
   d_r² = r² + Dμ0(Dμ0 - 2 d_e cos β), cos β = -sqrt((r² - (x·ω12)²)/(r² + d_e²));
@@ -52,6 +54,15 @@ exit integral, so Rd = T12 (C_φ φ - C_E D n_o·∇φ) up to the ratio
 rendered): 1.000207 at η = 1, 0.999983 at η = 1.3, 0.999996 at η = 1.5 (|ratio - 1| <= 2.1e-4
 for η in [1, 2]). At η = 1 (T12 = 1, exit integral π) Rd = π S_d, the quantity of the paper's
 profile figure (REFERENCES.md).
+
+On a curved surface (:meth:`Model.exitance_between`, the sphere) the same S_d is taken between
+the two points with their own normals, and the exit-direction integral is about n_o:
+
+    E(xo) = T12(θi) · π(1 - 2C1_exact(1/η)) · S_d(xi, ωi; xo),
+
+θi the incidence to n_i, ω12 refracted about n_i (:func:`bssrdf_ref.fresnel.refracted_vector`),
+n_i*, xv, ωv and μ0 = -n_o·ω12 as above, both branches of d_r (a point on the far side of a
+sphere sees μ0 <= 0). On the plane this is :meth:`DirectionalDipole.rd` (tests hold 1e-12).
 
 Scene (DESIGN §1): xi = origin, n_i = n_o = (0, 0, 1), xo = (x, y, 0). Then n_i* = n_i
 everywhere, μ0 = cos θt > 0 (always front-lit), d_v² = r² + (2A d_e)².
@@ -88,7 +99,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..fresnel import boundary_coefficients, entry_transmittance, fresnel_moment, refracted_direction
+from ..fresnel import (boundary_coefficients, entry_transmittance, fresnel_moment, refracted_direction,
+                       refracted_vector)
 from ..medium import Medium
 from .base import Model
 
@@ -271,6 +283,8 @@ class DirectionalDipole(Model):
                  "(ray-source S'_d, modified tangent plane, virtual ray source, distance correction)")
     orders = "all"
     directional = True
+    curved_rule = ("its own geometry: the modified tangent plane n_i*, the virtual source mirrored in it, "
+                   "and the real-source distance with mu0 = -n_o.w12")
 
     def domain_issues(self, medium: Medium, theta_i: float = 0.0) -> list[str]:
         issues = []
@@ -291,6 +305,25 @@ class DirectionalDipole(Model):
         args = self._args(medium, theta_i)
         _plane_rd(np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(), *args, out.reshape(-1))
         return out
+
+    def _exitance_between(self, medium, xi, ni, wi, xo, no, theta_i):
+        """T12(θi) · π(1 - 2C1_exact(1/η)) · S_d(xi, ωi; xo) with the paper's general geometry
+        (module docstring); the exit-direction integral about ``no``."""
+        t12 = entry_transmittance(theta_i, medium.eta)
+        xo, no = np.broadcast_arrays(xo, no)
+        if medium.albedo_reduced <= 0.0 or t12 == 0.0:
+            return np.zeros(xo.shape[:-1])
+        w12 = refracted_vector(wi, ni, medium.eta)
+        c_phi, c_e, A, D, sigma_tr, sigma_t, d_e, norm = _constants(medium)
+        scale = t12 * exit_integral(medium.eta) * norm
+        flat_o = np.ascontiguousarray(xo.reshape(-1, 3))
+        flat_n = np.ascontiguousarray(no.reshape(-1, 3))
+        n = flat_o.shape[0]
+        real, virt = np.empty(n), np.empty(n)
+        _general_terms(np.broadcast_to(xi, (n, 3)), np.broadcast_to(ni, (n, 3)), np.broadcast_to(w12, (n, 3)),
+                       flat_o, flat_n, c_phi, c_e, A, D, sigma_tr, sigma_t, d_e, real, virt)
+        d = real - virt
+        return np.where(d > 0.0, scale * d, 0.0).reshape(xo.shape[:-1])
 
     def _args(self, medium, theta_i):
         w = refracted_direction(theta_i, medium.eta)

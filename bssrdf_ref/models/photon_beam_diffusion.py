@@ -74,6 +74,11 @@ exact multiple-scattering part (0.0385, 0.2769, 0.6008, 0.7596); without κ it w
 0.3815, 0.7483, 0.9129, nearly the whole albedo, so κ does not remove the single scattering the
 dipoles already hold and the exact single-scattering term is counted twice, in part.
 
+On a curved surface (:meth:`Model.exitance_between`) the model is evaluated at the chord: its
+plane Rd(x, y) at the chord length |x_o - x_i| and the chord's azimuth from the plane of
+incidence (:meth:`Model._rd_at_chord`), single scattering included; the papers give no rule of
+their own for a curved surface.
+
 Total: ∫ Rd dA has no closed form because of κ, but each dipole's plane integral depends only
 on its depth, and the κ-free and real-source parts are elementary (∫ e^{-βd}/d² etc.); the one
 cross term (κ times the image) is a 1D radial integral. :meth:`total` evaluates this
@@ -325,6 +330,7 @@ class PhotonBeamDiffusion(Model):
     reference = "Habel, Christensen & Jarosz 2013, EGSR (eq. 5, 12) + Disney TR (eq. 9, 16, 23, 26-27, Table 2)"
     orders = "all"
     directional = True
+    curved_rule = "the plane model at the chord |x_o - x_i|, at its azimuth from the plane of incidence"
 
     def __init__(self, order: int = _ORDER, ss_order: int = 16):
         self.order = int(order)
@@ -355,6 +361,13 @@ class PhotonBeamDiffusion(Model):
         if t12 <= 0.0:
             return 0.0
         return t12 * (_ms_total(medium, theta_i) + first_order_total(medium, theta_i))
+
+    def _exitance_between(self, medium, xi, ni, wi, xo, no, theta_i):
+        """At the chord (:meth:`Model._rd_at_chord`): the plane's Rd(x, y) at (x, y) = r (cos φ, sin φ),
+        r = |xo - xi|, φ the chord's azimuth from the plane of incidence. The paper places its
+        dipoles along the refracted beam below a plane and gives no rule for a curved surface; a
+        stated choice, as renderers evaluate their profiles at the chord."""
+        return self._rd_at_chord(medium, xi, ni, wi, xo, theta_i)
 
     # ---- helpers --------------------------------------------------------------------------
     def _public(self, fn, medium, x, y, theta_i):
