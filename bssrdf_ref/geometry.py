@@ -192,10 +192,12 @@ class Sphere:
         return np.where(t < math.pi, np.sinc(t / math.pi), 0.0)
 
     def annulus_area(self, r0, r1) -> np.ndarray:
-        """Area of the sphere at arc lengths ρ in [r0, r1] from P: 2πR² (cos(r0/R) - cos(r1/R))."""
+        """Area of the sphere at arc lengths ρ in [r0, r1] from P: 2πR² (cos(r0/R) - cos(r1/R)),
+        written as 4πR² sin((r1 + r0)/2R) sin((r1 - r0)/2R), free of cancellation at large R."""
         c = np.minimum(np.asarray(r0, dtype=np.float64), self.arc_max), np.minimum(np.asarray(r1, dtype=np.float64),
                                                                                     self.arc_max)
-        return 2.0 * math.pi * self.radius ** 2 * (np.cos(c[0] / self.radius) - np.cos(c[1] / self.radius))
+        return 4.0 * math.pi * self.radius ** 2 * (np.sin(0.5 * (c[1] + c[0]) / self.radius)
+                                                    * np.sin(0.5 * (c[1] - c[0]) / self.radius))
 
     def cell_area(self, u0, u1, v0, v1, nodes: int = 12, panels: int = 8) -> np.ndarray:
         """Area of the sphere over the chart rectangles [u0, u1] x [v0, v1] (broadcast arrays):
