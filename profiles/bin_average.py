@@ -175,6 +175,7 @@ def sphere_strip_averages(f, sphere, u_edges, half_width: float, stderr=None, rt
     _check_half_width(half_width)
     _check_rtol(rtol, se_frac)
     cells, owner = _initial_cells(e, half_width)
+    cells, owner = _split_at_antipode(cells, owner, sphere.arc_max, e, np.array([0.0, half_width]))
     area = _sphere_area(sphere.cell_area(e[:-1], e[1:], 0.0, half_width), "u_edges", sphere)
     return _adaptive(_times_jacobian(f, sphere), cells, owner, area, stderr, rtol, se_frac, atol, nodes,
                      max_levels, max_cells, lambda k: f"u in [{e[k]:g}, {e[k + 1]:g}]")
@@ -203,7 +204,9 @@ def sphere_annulus_averages(f, sphere, rho_edges, stderr=None, rtol: float = RTO
         raise ValueError(f"rho_edges must be >= 0 (arc lengths from the entry point); got {e[0]:g}")
     _check_rtol(rtol, se_frac)
     nb = e.size - 1
-    cells = np.stack([e[:-1], e[1:], np.zeros(nb), np.full(nb, np.pi)], axis=1)
+    # ρ beyond πR is off the sphere (J = 0): the cells stop there
+    cells = np.stack([np.minimum(e[:-1], sphere.arc_max), np.minimum(e[1:], sphere.arc_max), np.zeros(nb),
+                      np.full(nb, np.pi)], axis=1)
     area = _sphere_area(0.5 * sphere.annulus_area(e[:-1], e[1:]), "rho_edges", sphere)
     g = _times_jacobian(f, sphere)
 
@@ -238,12 +241,8 @@ def sphere_cell_averages(f, sphere, u_edges, v_edges, stderr=None, rtol: float =
     cells = np.stack([u0.ravel(), u1.ravel(), v0.ravel(), v1.ravel()], axis=1)
     owner = np.arange(nu * nv)
     for axis in (0, 2):  # split at u = 0, then at v = 0
-        lo, hi = cells[:, axis], cells[:, axis + 1]
-        cut = (lo < 0.0) & (hi > 0.0)
-        left, right = cells.copy(), cells[cut].copy()
-        left[cut, axis + 1] = 0.0
-        right[:, axis] = 0.0
-        cells, owner = np.concatenate([left, right]), np.concatenate([owner, owner[cut]])
+        cells, owner = _split(cells, owner, axis, 0.0)
+    cells, owner = _split_at_antipode(cells, owner, sphere.arc_max, eu, ev)
     area = _sphere_area(sphere.cell_area(u0, u1, v0, v1).ravel(), "u_edges and v_edges", sphere)
     se = None if stderr is None else np.asarray(stderr, dtype=float)
     if se is not None and se.shape != (nu, nv):
@@ -257,6 +256,30 @@ def sphere_cell_averages(f, sphere, u_edges, v_edges, stderr=None, rtol: float =
                     se_frac, atol, nodes, max_levels, max_cells, where)
     return BinAverages(res.values.reshape(nu, nv), res.errors.reshape(nu, nv), res.tolerance.reshape(nu, nv),
                        res.evaluations, res.converged.reshape(nu, nv))
+
+
+def _split(cells, owner, axis: int, at: float):
+    """The cells whose range along ``axis`` (0: x, 2: y) straddles ``at``, cut in two there."""
+    lo, hi = cells[:, axis], cells[:, axis + 1]
+    cut = (lo < at) & (hi > at)
+    left, right = cells.copy(), cells[cut].copy()
+    left[cut, axis + 1] = at
+    right[:, axis] = at
+    return np.concatenate([left, right]), np.concatenate([owner, owner[cut]])
+
+
+def _split_at_antipode(cells, owner, rho_max: float, u_edges, v_edges):
+    """Cells cut where the circle ρ = πR (beyond it J = 0, a kink of the integrand) meets the
+    lines u = u_edge and v = v_edge: each piece then holds an arc of the circle from corner to
+    edge, so that the nodes of its rule see both sides of the kink (a cell the circle merely
+    clips near a side keeps all its nodes inside, and its error estimate misses the kink)."""
+    for axis, edges in ((0, v_edges), (2, u_edges)):  # u cuts from the v lines, v cuts from the u lines
+        a = np.abs(np.asarray(edges, dtype=float))
+        a = a[a < rho_max]
+        for at in np.unique(np.sqrt(rho_max ** 2 - a * a)):
+            for signed in (-at, at):
+                cells, owner = _split(cells, owner, axis, signed)
+    return cells, owner
 
 
 def _times_jacobian(f, sphere):
