@@ -99,6 +99,7 @@ from .base import Model
 from .first_order import (_DE, _INV_4PI, _L, _ORDER, _W, _W1, R_FLOOR, _azimuthal_hg, _beam_integrand,  # noqa: F401
                           _clamp_point, _gauss_legendre, _hg_backward, _t21_inside)
 from .single_scattering_slab import slab_first_order_exitance, slab_first_order_total
+from .single_scattering_sphere import sphere_single_exitance, sphere_single_total
 
 __all__ = ["SingleScattering", "MODEL", "R_FLOOR", "first_order_exitance"]
 
@@ -224,7 +225,7 @@ class SingleScattering(Model):
     reference = "first-order RTE solution (Hanrahan & Krueger 1993; Jensen et al. 2001 L^(1)), exit-integrated"
     orders = "single"
     directional = True
-    geometries = ("halfspace", "slab")
+    geometries = ("halfspace", "slab", "sphere")
 
     def __init__(self, order: int = _ORDER):
         self.order = int(order)
@@ -242,12 +243,16 @@ class SingleScattering(Model):
         return t12 * first_order_total(medium, theta_i)
 
     def _exitance_on(self, medium, x, y, theta_i, geometry, side):
+        if geometry.kind == "sphere":  # (x, y) are the chart's (u, v)
+            return sphere_single_exitance(medium, geometry, x, y, theta_i)
         t12 = entry_transmittance(theta_i, medium.eta)
         if t12 <= 0.0:
             return np.zeros(np.broadcast(x, y).shape)
         return t12 * slab_first_order_exitance(medium, geometry, side, x, y, theta_i, self.order)
 
     def _total_on(self, medium, theta_i, geometry, side):
+        if geometry.kind == "sphere":
+            return sphere_single_total(medium, geometry, theta_i)
         t12 = entry_transmittance(theta_i, medium.eta)
         if t12 <= 0.0:
             return 0.0
