@@ -162,7 +162,7 @@ def plane_integral(medium, slab, side, theta_i, centre, r_panels, order, az):
 
 
 def test_flags():
-    assert MODEL.geometries == ("halfspace", "slab") and MODEL.derived_for(Slab(1.0))
+    assert MODEL.geometries == ("halfspace", "slab", "sphere") and MODEL.derived_for(Slab(1.0))
     assert MODEL.supports(Slab(1.0), "transmit") and MODEL.has_total_on(Slab(1.0))
 
 
