@@ -59,8 +59,12 @@ u in [u_k, u_{k+1}], |v| < w/2 and map cells in the chart (u, v) with dA = J du 
 :mod:`profiles.bin_average` (Davis & Rabinowitz 1984 §5.4): n x n Gauss-Legendre on a cell
 against the sum over its quarters, the cells with the largest error quartered until each bin
 meets its tolerance. The k = 0 part (1/ρ-singular at P and where the beam segments meet the
-surface) and the k >= 1 part are integrated separately, the latter to the same absolute
-tolerance. The average divides by :meth:`Sphere.cell_area` / :meth:`Sphere.annulus_area`, as the
+surface) is integrated so to RTOL; the k >= 1 part on a fixed K1_NODES x K1_NODES rule per cell
+and the fixed rule in t. Measured against a finer rule (64 x 8 in t, 8 x 8 per cell) on 24
+strip bins of a sphere of R σt = 1 (σs = 0.9, σa = 0.1, η = 1.3): the k >= 1 part's error is
+<= 3.5e-3 of a bin's total at θi = 0, g = 0, but up to 3.6e-2 in the backward bins at θi = 45°,
+g = 0.5, where k >= 1 carries up to half of the bin (its t-integrand has 1/sqrt peaks where a
+caustic passes the point, which a fixed rule resolves slowly). The average divides by :meth:`Sphere.cell_area` / :meth:`Sphere.annulus_area`, as the
 tracer's tallies do.
 
 Conversion to the one quantity: (1) is already exitance per unit area of the sphere per unit
