@@ -1,12 +1,13 @@
 """The tracer's compiled kernels: whether numba's on-disk cache holds them, and a warm-up that
 compiles (or loads) them before a run starts its clock.
 
-Compiling the kernels into an empty cache takes about 90 s on one core (measured 2026-12-22 on
-this project's 2-core machine, ``benchmarks/bench_startup.py --compile``: 90.4 s wall, 90.5 s of
-CPU; a fresh clone's ``make test`` printed 91.8 s); once compiled, every trace loads them from
-numba's cache in ``montecarlo/__pycache__`` (under a second). A run warms up with no photons first, so that the compile never counts in its runtime or
-photons per second, and says ``compiling the tracer (once)`` on stderr when the cache does not hold
-the kernel.
+Compiling the kernels into an empty cache takes about 3 minutes on one core: the walk is compiled
+twice, for plane faces and for a curved body (:func:`montecarlo.kernel._trace`); measured
+2026-12-22 on this project's 2-core machine, ``python -m montecarlo.compiled``: 171 s wall, 166 s
+of CPU, against 90 s with one walk. Once compiled, every trace loads them from numba's cache in
+``montecarlo/__pycache__`` (under a second). A run warms up with no photons first, so that the
+compile never counts in its runtime or photons per second, and says ``compiling the tracer
+(once)`` on stderr when the cache does not hold the kernel.
 ``python -m montecarlo.compiled`` compiles ahead of the first trace; ``make test``, ``make
 references`` and ``make bench`` run it once after the install (``make reports`` traces nothing
 and skips it; the cache lives in ``montecarlo/__pycache__``, beside the sources of the

@@ -6,7 +6,7 @@ array, so the steps that read it on every flight count no references), and these
 answer from it, so that no step of the walk assumes a surface at z = 0:
 
 * :func:`flight_face`: which face a straight flight of length s from (x, y, z) along u reaches
-  (-1: none; :func:`face_hit` on planes, :func:`sphere_exit_distance` on a sphere);
+  (-1: none; :func:`face_hit` on planes, :func:`sphere_reached` on a sphere);
 * on a plane face, :func:`move_to_face` (the point where the flight meets it, exactly on it) and
   :func:`face_normal_cos` (the cosine between the direction and its outward normal); the
   surface coordinates are (x, y) and a reflection flips uz;
@@ -50,10 +50,10 @@ from numba import njit
 
 from bssrdf_ref.geometry import SIDES, as_geometry
 
-__all__ = ["geometry_vector", "geometry_scalars", "face_hit", "flight_face", "distance_to_face", "move_to_face", "face_normal_cos",
-           "sphere_exit_distance", "sphere_crossing", "sphere_reflect", "sphere_chart", "face_z", "reflection_images", "G_KIND", "G_THICKNESS", "G_ETA_BELOW",
-           "G_IMAGES", "G_RADIUS", "G_SIZE", "IMAGES_MAX", "HALFSPACE", "SLAB", "SPHERE", "TOP", "BOTTOM",
-           "face_names"]
+__all__ = ["geometry_vector", "geometry_scalars", "face_hit", "flight_face", "distance_to_face", "move_to_face",
+           "face_normal_cos", "sphere_exit_distance", "sphere_reached", "sphere_crossing", "sphere_reflect",
+           "sphere_chart", "face_z", "reflection_images", "G_KIND", "G_THICKNESS", "G_ETA_BELOW", "G_IMAGES",
+           "G_RADIUS", "G_SIZE", "IMAGES_MAX", "HALFSPACE", "SLAB", "SPHERE", "TOP", "BOTTOM", "face_names"]
 
 G_KIND, G_THICKNESS, G_ETA_BELOW, G_IMAGES, G_RADIUS = range(5)
 G_SIZE = 5
@@ -138,6 +138,17 @@ def sphere_exit_distance(radius, x, y, z, ux, uy, uz):
 
 
 @njit(cache=True, inline="always")
+def sphere_reached(radius, x, y, z, ux, uy, uz, s):
+    """True when a flight of length ``s`` from (x, y, z) along the unit u reaches the sphere's surface:
+    its end lies outside, |q + s u|² - R² = c + s (2b + s) >= 0, beyond the far root, s >= -b (for a
+    point that rounding left just outside, the near root lies at s <= -b), the test that
+    :func:`sphere_exit_distance`'s root answers, without its square root and division."""
+    b = x * ux + y * uy + (z + radius) * uz
+    c = x * x + y * y + z * (z + 2.0 * radius)
+    return c + s * (2.0 * b + s) >= 0.0 and s + b >= 0.0
+
+
+@njit(cache=True, inline="always")
 def face_hit(gs, z, uz, s):
     """The plane face a flight of length ``s`` from depth ``z`` with direction cosine ``uz`` reaches,
     or -1 (``gs``: :func:`geometry_scalars`)."""
@@ -153,7 +164,7 @@ def flight_face(curved, gs, x, y, z, ux, uy, uz, s):
     """The face a flight of length ``s`` from (x, y, z) along u reaches, or -1: the sphere's surface
     in the walk of a curved body (``curved``, a constant of the compiled walk), else a plane face."""
     if curved:
-        return TOP if s >= sphere_exit_distance(gs[G_RADIUS], x, y, z, ux, uy, uz) else -1
+        return TOP if sphere_reached(gs[G_RADIUS], x, y, z, ux, uy, uz, s) else -1
     return face_hit(gs, z, uz, s)
 
 
