@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .geometry import HalfSpace, Slab
+from .geometry import HalfSpace, Slab, Sphere
 from .medium import Medium
 from .plugins import group_entry_points, package_of
 from .validation import require_finite
@@ -206,13 +206,20 @@ def _finite_positive(what: str):
 
 
 def add_geometry_arguments(p, sides=("reflect", "transmit"), default_side: str = "reflect",
-                           side_help: str = "", thickness_help: str = "") -> None:
+                           side_help: str = "", thickness_help: str = "", sphere: bool = False) -> None:
     """The geometry options (:mod:`bssrdf_ref.geometry`): ``--thickness T`` makes the body a slab
-    -T < z < 0 (default the half-space), ``--eta-below E`` the index across its bottom face, and
-    (when ``sides``) ``--side``, the face a quantity is on, among ``sides`` (default None, read by
-    :func:`side_from_args` as ``default_side``). A thickness or index that is not finite and > 0
-    is refused as the options are parsed."""
+    -T < z < 0 (default the half-space), ``--eta-below E`` the index across its bottom face, with
+    ``sphere`` ``--sphere R`` a sphere of radius R centred at (0, 0, -R), and (when ``sides``)
+    ``--side``, the face a quantity is on, among ``sides`` (default None, read by
+    :func:`side_from_args` as ``default_side``). A thickness, radius or index that is not finite and
+    > 0 is refused as the options are parsed."""
     g = p.add_argument_group("geometry (default the half-space z < 0)")
+    if sphere:
+        g.add_argument("--sphere", type=_finite_positive("a radius in the medium's length unit (the reciprocal unit "
+                                                         "of σ)"), metavar="R",
+                       help="a sphere of radius R > 0 in the medium's length unit, centred at (0, 0, -R) so that the "
+                            "beam enters at the origin, instead of the half-space (tallies in its surface chart: "
+                            "the great-circle strip against the arc length, annuli in arc length, the map)")
     g.add_argument("--thickness", type=_finite_positive("a length in the medium's unit (the reciprocal unit of σ)"),
                    metavar="T", help=thickness_help or "a slab -T < z < 0 of thickness T > 0 in the medium's length "
                                                        "unit (the reciprocal unit of σ: τ = T σt' mean free paths) "
@@ -227,9 +234,15 @@ def add_geometry_arguments(p, sides=("reflect", "transmit"), default_side: str =
 
 
 def geometry_from_args(args):
-    """The :class:`~bssrdf_ref.geometry.HalfSpace` or :class:`~bssrdf_ref.geometry.Slab` of
-    ``--thickness`` and ``--eta-below``; ``ValueError`` for ``--eta-below`` without a slab."""
+    """The :class:`~bssrdf_ref.geometry.HalfSpace`, :class:`~bssrdf_ref.geometry.Slab` or
+    :class:`~bssrdf_ref.geometry.Sphere` of ``--thickness``, ``--eta-below`` and ``--sphere``;
+    ``ValueError`` for ``--eta-below`` without a slab, or a sphere with a slab's options."""
     thickness, below = getattr(args, "thickness", None), getattr(args, "eta_below", None)
+    radius = getattr(args, "sphere", None)
+    if radius is not None:
+        if thickness is not None or below is not None:
+            raise ValueError(f"--sphere {radius:g} goes without --thickness and --eta-below (a sphere is not a slab)")
+        return Sphere(radius)
     if thickness is None:
         if below is not None:
             raise ValueError("--eta-below needs --thickness T (it is the index below a slab's bottom face)")

@@ -97,16 +97,19 @@ def add_trace_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--photons", type=parse_count, default=None,
                    help="number of photons (>= batches); with --target-error the first round (default 1024 per batch)")
     p.add_argument("--seed", type=int, default=0, help="non-negative seed (default 0)")
-    add_geometry_arguments(p, sides=())
-    t = p.add_argument_group("tallies (on a slab each on both faces: the bottom face's centred under the entry point)")
-    t.add_argument("--grid", default="-16.25:16.25:65",
-                   help="plane-of-incidence bin edges START:STOP:N (default -16.25:16.25:65, bins of 0.5)")
+    add_geometry_arguments(p, sides=(), sphere=True)
+    t = p.add_argument_group("tallies (on a slab each on both faces: the bottom face's centred under the entry point; "
+                             "on a sphere in its surface chart, within the arc length πR of the entry point)")
+    t.add_argument("--grid", default=None,
+                   help="plane-of-incidence bin edges START:STOP:N (default -16.25:16.25:65, bins of 0.5; on a "
+                        "--sphere the great-circle strip's, the bins of 0.5 within πR)")
     t.add_argument("--strip-width", type=float, default=0.5, help="width in y of the plane-of-incidence bins (0.5)")
     t.add_argument("--estimator", choices=("nee", "strip", "both"), default=None,
                    help="plane-of-incidence estimator: next-event (nee), analog strip, or both (default: the "
                         "scene's choice by montecarlo.estimators.choose)")
     t.add_argument("--radial", default=None,
-                   help="radial annuli RSTART:RSTOP:N (default 0:16.5:33 at theta_i = 0, none otherwise)")
+                   help="radial annuli RSTART:RSTOP:N (default 0:16.5:33 at theta_i = 0, none otherwise; on a "
+                        "--sphere in arc length, cut to πR)")
     t.add_argument("--map", default=None, help="2D map X0:X1:NX,Y0:Y1:NY (default none)")
     t.add_argument("--orders", type=int, default=1, help="keep scattering orders 1..K apart (default 1: single/multiple)")
     t.add_argument("--angles", default=None, metavar="NMU,NPHI",
@@ -156,7 +159,7 @@ def tallies_from_args(args, choice: dict):
     """The run's tallies; ``choice`` is :func:`montecarlo.estimators.choose` for the scene."""
     from .tallies import Map2D, PlaneNEE, PlaneStrip, Radial, TallySpec
 
-    grid = parse_range(args.grid, "--grid")
+    grid = parse_range(grid_text(args), "--grid")
     estimator = choice["plane_estimator"] if args.estimator is None else args.estimator
     kw = {}
     if estimator in ("strip", "both"):
@@ -166,7 +169,7 @@ def tallies_from_args(args, choice: dict):
     if args.radial is not None:
         kw["radial"] = Radial(parse_range(args.radial, "--radial"))
     elif args.theta_i == 0.0:
-        kw["radial"] = Radial((0.0, 16.5, 33))
+        kw["radial"] = default_radial(args)
     if args.map is not None:
         parts = str(args.map).split(",")
         if len(parts) != 2:
@@ -176,6 +179,33 @@ def tallies_from_args(args, choice: dict):
     if angles is not None:
         kw["direction_by_position"] = angles
     return TallySpec(orders=args.orders, **kw)
+
+
+def _sphere_default(args):
+    """The default tallies on ``--sphere`` (:meth:`montecarlo.tallies.TallySpec.default`: bins of 0.5
+    within πR), or None off a sphere."""
+    from .tallies import TallySpec
+
+    return None if getattr(args, "sphere", None) is None else TallySpec.default(geometry_from_args(args))
+
+
+def grid_text(args) -> str:
+    """``--grid``, or its default: -16.25:16.25:65, on a sphere the bins of 0.5 within πR."""
+    if args.grid is not None:
+        return args.grid
+    d = _sphere_default(args)
+    if d is None:
+        return "-16.25:16.25:65"
+    x = d.plane_strip.x
+    return f"{x.start!r}:{x.stop!r}:{x.n}"
+
+
+def default_radial(args):
+    """The annuli of normal incidence without ``--radial``: 0:16.5:33, on a sphere cut to πR."""
+    from .tallies import Radial
+
+    d = _sphere_default(args)
+    return Radial((0.0, 16.5, 33)) if d is None else d.radial
 
 
 def angles_from_args(args, grid):
@@ -306,10 +336,16 @@ def run_trace(args, out=None) -> int:
     geometry = geometry_from_args(args)
     medium = medium_from_args(args)
     target = target_from_args(args)
-    grid = parse_range(args.grid, "--grid")
+    grid = parse_range(grid_text(args), "--grid")
     choice = choose(medium, args.theta_i, r_max=max(abs(grid[0]), abs(grid[1])), optimize=args.optimize,
                     geometry=geometry)
     spec = tallies_from_args(args, choice)
+    try:
+        spec.check_geometry(geometry)
+    except ValueError as exc:
+        hint = {"plane_nee": " (--estimator nee; use --estimator strip)",
+                "direction_by_position": " (--angles)"}
+        raise ValueError(f"{exc}{next((h for n, h in hint.items() if n in str(exc)), '')}") from None
     check_floor(target, spec)
     var = variance_from_args(args, choice)
     check_serves(args, var, geometry)

@@ -18,7 +18,7 @@ from __future__ import annotations
 from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.medium import Medium
 
-__all__ = ["choose", "choose_variance", "choose_slab_variance", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
+__all__ = ["choose", "choose_variance", "choose_slab_variance", "choose_sphere_variance", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
            "SLAB_PILOT_THIN", "SLAB_ADJOINT", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
            "PILOT_FROM_THETA", "PILOT_FROM_G"]
 
@@ -65,6 +65,8 @@ def choose_variance(medium: Medium, theta_i: float, geometry=None) -> tuple[str,
     g = as_geometry(geometry)
     if g.kind == "slab":
         return choose_slab_variance(medium, theta_i, g)
+    if g.kind == "sphere":
+        return choose_sphere_variance(medium, theta_i, g)
     a = medium.albedo_reduced
     if a < PILOT_BELOW_ALBEDO or theta_i >= PILOT_FROM_THETA or medium.g >= PILOT_FROM_G:
         return "pilot", (f"pilot windows: α' < {PILOT_BELOW_ALBEDO:g}, θi >= {PILOT_FROM_THETA:g}° or "
@@ -117,6 +119,15 @@ def choose_slab_variance(medium: Medium, theta_i: float, slab) -> tuple[str | di
                                 "a photon")
 
 
+def choose_sphere_variance(medium: Medium, theta_i: float, sphere) -> tuple[str, str]:
+    """(technique, why) on ``sphere``: lateral splitting, its importance in the sphere's surface
+    chart (:mod:`montecarlo.variance.splitting`), the one window technique that serves a sphere
+    (the adjoint's and the pilot's meshes are cells in depth below a plane face). Measured in
+    target runs of the catalogue's sphere scenes: see ``SPHERE_FOM`` in
+    benchmarks/bench_sphere_targets.py."""
+    return "splitting", "lateral splitting in the sphere's chart, the one window technique that serves a sphere"
+
+
 def choose_for_total(medium: Medium, theta_i: float) -> dict:
     """The technique for the total diffuse reflectance alone: the analog strip tally without
     variance reduction, for every scene.
@@ -142,7 +153,8 @@ def choose(medium: Medium, theta_i: float, r_max: float | None = None, optimize:
     chosen for ``optimize`` (:data:`OPTIMIZE`): ``"bins"``, the rule below; ``"total"``,
     :func:`choose_for_total`.
 
-    Next-event estimation on the plane bins for every scene: the far bins, where the targets
+    On a sphere the analog great-circle strip (a sphere keeps no next-event tally) with
+    :func:`choose_sphere_variance`'s technique. Elsewhere next-event estimation on the plane bins: the far bins, where the targets
     bind, get tracks from the windows and a score from every vertex near them. The per-vertex
     mixture (``PlaneNEE``'s default method) is measured on 14 catalogue scenes
     (benchmarks/estimators.md): the fastest to the scene's target in 8, within 2x of the fastest
@@ -156,9 +168,12 @@ def choose(medium: Medium, theta_i: float, r_max: float | None = None, optimize:
         raise ValueError(f"optimize must be one of {', '.join(OPTIMIZE)}; got {optimize!r}")
     if optimize == "total":
         return choose_for_total(medium, theta_i)
+    var, why_var = choose_variance(medium, theta_i, geometry)
+    if as_geometry(geometry).kind == "sphere":  # a sphere keeps no next-event tally (montecarlo.tallies)
+        return {"plane_estimator": "strip", "nee_method": "mixture", "variance": var, "optimize": "bins",
+                "reason": f"analog great-circle strip: a sphere keeps no next-event tally; {why_var}"}
     far = r_max is not None and r_max / medium.mean_free_path > PER_BIN_BEYOND_MFP
     method = "per-bin" if far else "mixture"
-    var, why_var = choose_variance(medium, theta_i, geometry)
     why = (f"per-bin next-event: bins beyond {PER_BIN_BEYOND_MFP:g} mean free paths" if far
            else "next-event mixture: fastest to the target in 8 of 14 measured scenes, within 2x in 12 "
                 "(benchmarks/estimators.md)")

@@ -23,7 +23,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from bssrdf_ref import Medium
-from bssrdf_ref.geometry import HalfSpace, Slab, as_geometry
+from bssrdf_ref.geometry import HalfSpace, Slab, Sphere, as_geometry
 from bssrdf_ref.validation import check_theta_i
 from montecarlo import PlaneNEE, PlaneStrip, Radial, TallySpec, Target, variance as _variance
 from montecarlo.estimators import choose
@@ -31,7 +31,7 @@ from montecarlo.estimators import choose
 __all__ = ["Scene", "scene", "scene_names", "scenes", "CATALOGUE", "regime_of", "scene_for_medium", "GEOMETRIES"]
 
 #: the ``geometry`` filters of :func:`scenes` and :func:`scene_names`
-GEOMETRIES = ("all", "halfspace", "slab")
+GEOMETRIES = ("all", "halfspace", "slab", "sphere")
 
 CATALOGUE = Path(__file__).with_name("scenes.toml")
 #: what a scene's ``tallies`` may name: every reference keeps the plane-of-incidence profile and
@@ -67,7 +67,7 @@ class Scene:
     plane_estimator: str = "nee"
     variance: object = None  # a montecarlo.variance configuration, or None (analog)
     nee_method: str = "mixture"  # PlaneNEE's method (the catalogue's default: montecarlo.estimators.choose)
-    geometry: object = field(default_factory=HalfSpace)  # bssrdf_ref.geometry: HalfSpace() or Slab(T)
+    geometry: object = field(default_factory=HalfSpace)  # bssrdf_ref.geometry: HalfSpace(), Slab(T) or Sphere(R)
     note: str = field(default="", compare=False)
 
     def target(self) -> Target | None:
@@ -99,7 +99,8 @@ class Scene:
 
     def tally_spec(self) -> TallySpec:
         """The tracer tallies this scene needs: the plane-of-incidence profile by next-event
-        estimation on bins of ``bin_width`` x ``strip_width`` out to ``x_max``, and the radial
+        estimation (or the analog strip, ``plane_estimator``; on a sphere the great-circle strip of
+        its chart) on bins of ``bin_width`` x ``strip_width`` out to ``x_max``, and the radial
         profile at normal incidence when asked for."""
         u = self.length_scale
         n = int(round(2 * self.x_max / self.bin_width)) + 1
@@ -129,9 +130,10 @@ class Scene:
 
 def regime_of(medium: Medium, theta_i: float, g_anisotropic: float = 0.5, geometry=None) -> str:
     """The tolerance class of a medium and angle, by the rules written at the top of scenes.toml
-    (the stress set excepted, which is named, not derived); every slab is of regime ``slab``."""
-    if geometry is not None and geometry.kind == "slab":
-        return "slab"
+    (the stress set excepted, which is named, not derived); every slab is of regime ``slab``, every
+    sphere of regime ``sphere``."""
+    if geometry is not None and geometry.kind in ("slab", "sphere"):
+        return geometry.kind
     if medium.g >= g_anisotropic:
         return "anisotropic"
     if theta_i >= 75.0:
@@ -191,7 +193,7 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
     unknown = set(d) - {"regime", "theta_i", "photons", "seed", "tallies", "x_max", "bin_width", "strip_width",
                         "units", "batches", "medium", "material", "channel", "note", "target", "time_limit",
                         "plane_estimator", "variance", "nee_method", "total_error", "max_flagged", "thickness",
-                        "eta_below"}
+                        "eta_below", "radius"}
     if unknown:
         raise ValueError(f"scene {name}: unknown keys {sorted(unknown)}")
     target = d.get("target")
@@ -245,7 +247,15 @@ def _build(name: str, entry: dict, defaults: dict) -> Scene:
 
 def _geometry_of(d: dict, unit: float):
     """The scene's geometry: a slab of ``thickness`` (grid units, ``unit`` in the medium's length
-    unit), with ``eta_below`` the relative index across its bottom face, or the half-space."""
+    unit), with ``eta_below`` the relative index across its bottom face, a sphere of ``radius``
+    (grid units), or the half-space."""
+    if d.get("radius") is not None:
+        if d.get("thickness") is not None or d.get("eta_below") is not None:
+            raise ValueError("give either a radius (a sphere) or a thickness (a slab)")
+        r = d["radius"]
+        if isinstance(r, bool) or not isinstance(r, (int, float)):
+            raise ValueError(f"radius must be a number > 0 (grid units); got {r!r}")
+        return Sphere(float(r) * unit)
     if d.get("thickness") is None:
         if d.get("eta_below") is not None:
             raise ValueError("eta_below needs a thickness (a slab)")
@@ -270,7 +280,8 @@ def _catalogue(path) -> dict[str, Scene]:
 
 def scenes(path: Path | str | None = None, geometry: str = "all") -> dict[str, Scene]:
     """The scenes of the catalogue (default ``CATALOGUE``), by name, in file order: all of them, or
-    those whose geometry is of kind ``geometry`` (:data:`GEOMETRIES`: ``"halfspace"``, ``"slab"``)."""
+    those whose geometry is of kind ``geometry`` (:data:`GEOMETRIES`: ``"halfspace"``, ``"slab"``,
+    ``"sphere"``)."""
     if geometry not in GEOMETRIES:
         raise ValueError(f"geometry must be one of {', '.join(GEOMETRIES)}; got {geometry!r}")
     return {n: s for n, s in _catalogue(path).items() if geometry in ("all", s.geometry.kind)}

@@ -61,11 +61,14 @@ class CompareOutcome:
 
 
 def geometry_text(sc) -> str:
-    """The scene's body: ``half-space``, or ``slab T=2 (τ=2)`` with T in the medium's length unit
-    and τ = T σt' in mean free paths (and the index below where it differs)."""
+    """The scene's body: ``half-space``, ``slab T=2 (τ=2)`` with T in the medium's length unit
+    and τ = T σt' in mean free paths (and the index below where it differs), or ``sphere R=4
+    (Rσt'=4)``."""
     g = sc.geometry
     if g.kind == "halfspace":
         return "half-space"
+    if g.kind == "sphere":
+        return f"sphere R={g.radius:g} (Rσt'={g.radius / sc.medium.mean_free_path:.3g})"
     below = "" if g.eta_below is None else f", η below {g.eta_below:g}"
     return f"slab T={g.thickness:g} (τ={g.thickness / sc.medium.mean_free_path:.3g}{below})"
 
@@ -332,7 +335,7 @@ def add_commands(subparsers) -> None:
                                            "or slab T in the medium's length unit and τ = T σt' in mean free paths), "
                                            "target and whether its reference is stored.",
                                epilog=_EXAMPLES["scenes"])
-    sp.add_argument("--geometry", choices=("all", "halfspace", "slab"), default="all",
+    sp.add_argument("--geometry", choices=("all", "halfspace", "slab", "sphere"), default="all",
                     help="list only the scenes of this body (default all)")
     sp.set_defaults(func=run_scenes)
 

@@ -10,10 +10,19 @@ and the levels j = floor(log2 I) (clamped to +-``max_level``) are the cells of t
 its window is [W_j / 2, 2 W_j], survival weight W_j, at most 64 copies per split. Moving up a
 level doubles the tracks and halves their weight; moving down is Russian roulette.
 
+On a sphere of radius R (centre (0, 0, -R), entry point at the origin) the same importance is
+evaluated at the chart point of the photon's radial projection onto the surface: (x, y) is replaced
+by the azimuthal-equidistant coordinates (Rγ cos φ, Rγ sin φ), γ the angle at the centre between
+the photon and the entry point, φ = atan2(y, x) (:func:`montecarlo.geometry.sphere_chart`), so that
+rho is the arc length the tallies bin and |y| the chart's distance from the great circle of the
+plane of incidence (:class:`ArcLevels`; the lateral (x, y) of a point past the equator shrinks
+again towards the far pole). Weight windows are unbiased for any importance; this one follows the
+surface's own distance from the entry point.
+
 * configuration: :class:`Splitting` (frozen; :meth:`Splitting.resolve` fills the defaults for
   a scene and validates);
-* kernel hook: :func:`lateral_level`, the mesh's cell lookup, called through
-  :func:`montecarlo.variance.hooks.collision_window` at every collision;
+* kernel hook: :func:`lateral_level` (:func:`arc_level` on a sphere), the mesh's cell lookup,
+  called through :func:`montecarlo.variance.hooks.collision_window` at every collision;
 * registry entry: :data:`TECHNIQUE` (``"splitting"``), and the window generator method
   ``"lateral"``.
 """
@@ -26,15 +35,23 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from .technique import Technique
-from .windows import V_MESH, WeightWindows, WindowGenerator, register_mesh
+from bssrdf_ref.geometry import as_geometry
 
-__all__ = ["Splitting", "LateralLevels", "lateral_level", "lateral_windows", "TECHNIQUE"]
+from ..geometry import sphere_chart
+from .technique import Technique
+from .windows import CHECKPOINT, V_MESH, WeightWindows, WindowGenerator, register_mesh
+
+__all__ = ["Splitting", "LateralLevels", "ArcLevels", "lateral_level", "arc_level", "lateral_windows", "TECHNIQUE",
+           "SPHERE_MAX_TRACKS"]
 
 _INV_LN2 = 1.0 / math.log(2.0)
 
-# mesh parameter slots in the kernel vector (after V_MESH)
-M_KAPPA, M_POWER, M_RHO0, M_RHOMAX, M_PLANE, M_MAXLEVEL = range(6)
+# mesh parameter slots in the kernel vector (after V_MESH); M_RADIUS: the sphere's (ArcLevels only)
+M_KAPPA, M_POWER, M_RHO0, M_RHOMAX, M_PLANE, M_MAXLEVEL, M_RADIUS = range(7)
+
+#: on a sphere, most tracks one photon's family may make (:func:`lateral_windows`): a photon trapped
+#: by total internal reflection flies chords across many levels, each reflection a split
+SPHERE_MAX_TRACKS = 65536
 
 
 @dataclass(frozen=True)
@@ -72,11 +89,12 @@ class Splitting(Technique):
     max_level: int = 30
 
     name = "splitting"
-    geometries = ("halfspace", "slab")  # a lateral importance: the same for every plane face
+    geometries = ("halfspace", "slab", "sphere")  # lateral on plane faces, in the chart on a sphere
+    geometry_note = "its importance is lateral (planes) or in the surface chart (a sphere)"
 
     def resolve(self, medium, tallies, geometry=None) -> dict:
-        """The parameters for ``medium`` and ``tallies`` (defaults filled in), validated (the same in
-        every geometry: the importance is lateral)."""
+        """The parameters for ``medium`` and ``tallies`` (defaults filled in), validated (the same on
+        every plane face: the importance is lateral; on a sphere also its ``radius``, the chart's)."""
         mfp = medium.mean_free_path
         rho0 = mfp if self.rho0 is None else float(self.rho0)
         if self.rho_max is None:
@@ -110,12 +128,17 @@ class Splitting(Technique):
                 raise ValueError(f"splitting {name} must be finite and >= 0; got {v}")
         if rho0 <= 0:
             raise ValueError(f"splitting rho0 must be > 0; got {rho0}")
-        return {"kappa": kappa, "power": float(self.power), "rho0": rho0, "rho_max": rho_max, "plane": plane,
-                "max_level": _max_level(self.max_level)}
+        out = {"kappa": kappa, "power": float(self.power), "rho0": rho0, "rho_max": rho_max, "plane": plane,
+               "max_level": _max_level(self.max_level)}
+        g = as_geometry(geometry)
+        if g.kind == "sphere":
+            out["radius"] = float(g.radius)
+        return out
 
     def windows(self, medium, tallies, theta_i: float = 0.0, geometry=None) -> WeightWindows:
-        """The weight windows of this configuration for ``medium`` and ``tallies`` (the same at every ``theta_i``)."""
-        return lateral_windows(**self.resolve(medium, tallies))
+        """The weight windows of this configuration for ``medium`` and ``tallies`` in ``geometry``
+        (the same at every ``theta_i``)."""
+        return lateral_windows(**self.resolve(medium, tallies, geometry))
 
 
 def _max_level(v) -> int:
@@ -157,16 +180,47 @@ class LateralLevels:
         return cls(**{k: v for k, v in d.items() if k != "kind"})
 
 
-def lateral_windows(kappa, power, rho0, rho_max, plane, max_level) -> WeightWindows:
-    """Windows [W_j / 2, 2 W_j], W_j = 2^-j, survival W_j, on the levels of :class:`LateralLevels`."""
-    mesh = LateralLevels(kappa, power, rho0, rho_max, plane, max_level)
+@register_mesh
+@dataclass(frozen=True)
+class ArcLevels(LateralLevels):
+    """The mesh of lateral splitting on a sphere of ``radius``: the levels of :class:`LateralLevels`
+    with (x, y) the chart point of the photon's radial projection onto the surface (module docstring)."""
+
+    radius: float = 1.0
+
+    kind = "arc_levels"
+
+    def parameters(self) -> list[float]:
+        return super().parameters() + [self.radius]
+
+
+def lateral_windows(kappa, power, rho0, rho_max, plane, max_level, radius=None) -> WeightWindows:
+    """Windows [W_j / 2, 2 W_j], W_j = 2^-j, survival W_j, on the levels of :class:`LateralLevels`
+    (``radius`` None), or of :class:`ArcLevels` on a sphere of ``radius``, where a flight also meets
+    its window every :data:`~montecarlo.variance.windows.CHECKPOINT` mean free paths and at each
+    internal reflection, and a family makes at most :data:`SPHERE_MAX_TRACKS` tracks (a chord across
+    the sphere, straight or reflected, spans many levels without a collision)."""
     j = np.arange(-max_level, max_level + 1)
     target = 0.5 ** j.astype(np.float64)
+    if radius is None:
+        mesh = LateralLevels(kappa, power, rho0, rho_max, plane, max_level)
+        return WeightWindows(mesh, 0.5 * target, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=64,
+                             max_stack=4096)
+    mesh = ArcLevels(kappa, power, rho0, rho_max, plane, max_level, float(radius))
     return WeightWindows(mesh, 0.5 * target, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=64,
-                         max_stack=4096)
+                         max_stack=4096, max_tracks=SPHERE_MAX_TRACKS, checkpoint_step=CHECKPOINT,
+                         at_reflections=True)
 
 
 WindowGenerator.register("lateral", lambda medium, tallies, **kw: Splitting(**kw).windows(medium, tallies))
+
+
+@njit(cache=True, inline="always")
+def arc_level(x, y, z, wv):
+    """Cell of :class:`ArcLevels` for a photon at (x, y, z) inside the sphere: :func:`lateral_level`
+    at the chart point of its radial projection onto the surface."""
+    u, v = sphere_chart(wv[V_MESH + M_RADIUS], x, y, z)
+    return lateral_level(u, v, wv)
 
 
 @njit(cache=True, inline="always")

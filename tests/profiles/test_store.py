@@ -45,8 +45,10 @@ def test_the_real_catalogue_is_valid():
     cat = profiles.scenes()
     assert len(cat) >= 60
     regimes = {s.regime for s in cat.values()}
-    assert {"high-albedo", "mid-albedo", "low-albedo", "oblique", "grazing", "stress", "anisotropic", "slab"} == regimes
+    assert {"high-albedo", "mid-albedo", "low-albedo", "oblique", "grazing", "stress", "anisotropic", "slab",
+            "sphere"} == regimes
     assert all((s.regime == "slab") == (s.geometry.kind == "slab") for s in cat.values())
+    assert all((s.regime == "sphere") == (s.geometry.kind == "sphere") for s in cat.values())
     for s in cat.values():
         spec = s.tally_spec()
         assert (spec.plane_nee if s.plane_estimator == "nee" else spec.plane_strip) is not None

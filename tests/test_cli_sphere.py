@@ -1,0 +1,72 @@
+"""The command line on a sphere (issue 28): ``trace --sphere R`` (its default tallies cut to the arc
+length πR, the rule's technique one that serves a sphere), the bad inputs refused in one line with
+exit code 2 before any work (R <= 0 or not finite, a slab's options beside it, a technique or tally a
+sphere cannot hold, bins beyond πR), and ``scenes --geometry sphere``."""
+
+import pytest
+
+import profiles
+from montecarlo import Result
+
+MEDIUM = ["--sigma-s", "0.9", "--sigma-a", "0.1", "--eta", "1.3"]
+
+
+def test_trace_a_sphere(tmp_path, run_cli):
+    path = tmp_path / "sphere.npz"
+    code, out, err = run_cli(["trace", *MEDIUM, "--sphere", "2", "--photons", "6400", "--seed", "3", "--quiet",
+                              "--output", str(path)])
+    assert code == 0, err
+    res = Result.load(path)
+    assert res.geometry.kind == "sphere" and res.geometry.radius == 2.0
+    x = res.tallies.plane_strip.x
+    assert x.stop <= res.geometry.arc_max and x.stop == -x.start and x.width == 0.5  # bins of 0.5 within πR
+    assert res.tallies.radial.r.stop <= res.geometry.arc_max
+    assert res.options["variance"]["method"] == "splitting" and res.options["variance"]["radius"] == 2.0
+    assert "sphere R=2" in out
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "two"])
+def test_a_radius_that_is_not_a_length_is_refused(value, run_cli, one_line_error, tmp_path):
+    out = tmp_path / "never.npz"
+    one_line_error(*run_cli(["trace", *MEDIUM, f"--sphere={value}", "--photons", "6400", "--output", str(out)]),
+                   "--sphere")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("extra, word", [
+    (["--variance", "adjoint"], "--variance adjoint"),
+    (["--variance", "pilot"], "--variance pilot"),
+    (["--estimator", "nee"], "plane_nee"),
+    (["--angles", "4,4"], "direction_by_position"),
+    (["--grid=-16.25:16.25:65"], "πR"),
+    (["--radial", "0:8:16"], "πR"),
+    (["--thickness", "2"], "--sphere"),
+])
+def test_what_a_sphere_cannot_serve_is_refused(extra, word, run_cli, one_line_error, tmp_path):
+    out = tmp_path / "never.npz"
+    one_line_error(*run_cli(["trace", *MEDIUM, "--sphere", "2", "--photons", "6400", *extra, "--output", str(out)]),
+                   word)
+    assert not out.exists()
+
+
+def test_scenes_lists_the_spheres(run_cli):
+    code, out, _ = run_cli(["scenes", "--geometry", "sphere"])
+    lines = [ln for ln in out.splitlines() if ln.startswith("sphere-")]
+    assert code == 0 and len(lines) == 36
+    assert all("sphere R=" in ln for ln in lines)
+    assert "sphere-ap0p9-r4-t45-eta1p3" in out
+
+
+def test_the_sphere_scenes_load():
+    cat = profiles.scenes(geometry="sphere")
+    assert len(cat) == 36
+    for sc in cat.values():
+        assert sc.regime == "sphere" and sc.plane_estimator == "strip" and sc.variance.name == "splitting"
+        spec = sc.tally_spec()
+        spec.check_geometry(sc.geometry)  # every bin within πR
+        t = sc.target()
+        assert t.error == 0.02 and t.fraction == 0.95 and sc.total_error == 0.002
+        assert t.r_max == pytest.approx(min(8.0, spec.plane_strip.x.stop - 0.25))
+        assert (spec.radial is not None) == (sc.theta_i == 0.0)
+    radii = sorted({sc.geometry.radius for sc in cat.values()})
+    assert radii == [1.0, 2.0, 4.0, 8.0, 16.0, 64.0]
