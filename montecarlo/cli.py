@@ -378,6 +378,9 @@ def run_trace(args, out=None) -> int:
              else plural(s["threads"], "thread"))
     print(f"Rd total = {t:.6g} ± {te:.2g}  (single {res.total('single')[0]:.6g}, multiple "
           f"{res.total('multiple')[0]:.6g}; specular {res.energy()['specular'][0]:.6g} not included)", file=out)
+    if res.geometry.kind == "sphere":
+        print(f"on the {res.geometry.describe()}: unscattered {res.energy()['unscattered'][0]:.6g} (the beam crossing "
+              f"it) not included", file=out)
     if "transmit" in res.sides:
         tt, tte = res.total(side="transmit")
         print(f"Tt total = {tt:.6g} ± {tte:.2g}  (single {res.total('single', 'transmit')[0]:.6g}, multiple "

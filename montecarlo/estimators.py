@@ -18,7 +18,7 @@ from __future__ import annotations
 from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.medium import Medium
 
-__all__ = ["choose", "choose_variance", "choose_slab_variance", "choose_sphere_variance", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
+__all__ = ["choose", "choose_variance", "choose_slab_variance", "choose_sphere_variance", "SPHERE_SPLIT_FROM_RADIUS", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
            "SLAB_PILOT_THIN", "SLAB_ADJOINT", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
            "PILOT_FROM_THETA", "PILOT_FROM_G"]
 
@@ -119,13 +119,27 @@ def choose_slab_variance(medium: Medium, theta_i: float, slab) -> tuple[str | di
                                 "a photon")
 
 
+#: on a sphere, lateral splitting from this radius in transport mean free paths, analog transport
+#: below it (:func:`choose_sphere_variance`)
+SPHERE_SPLIT_FROM_RADIUS = 8.0
+
+
 def choose_sphere_variance(medium: Medium, theta_i: float, sphere) -> tuple[str, str]:
-    """(technique, why) on ``sphere``: lateral splitting, its importance in the sphere's surface
-    chart (:mod:`montecarlo.variance.splitting`), the one window technique that serves a sphere
-    (the adjoint's and the pilot's meshes are cells in depth below a plane face). Measured in
-    target runs of the catalogue's sphere scenes: see ``SPHERE_FOM`` in
-    benchmarks/bench_sphere_targets.py."""
-    return "splitting", "lateral splitting in the sphere's chart, the one window technique that serves a sphere"
+    """(technique, why) on ``sphere``: lateral splitting, its importance at the chord to the
+    photon's radial projection (:mod:`montecarlo.variance.splitting`; the one window technique that
+    serves a sphere: the adjoint's and the pilot's meshes are cells in depth below a plane face),
+    where R >= :data:`SPHERE_SPLIT_FROM_RADIUS` mean free paths; analog transport below.
+
+    Measured in target runs of the catalogue's sphere scenes (benchmarks/bench_target_runs.py, 10 s
+    each, the machine's 2 cores shared, load 3-7; figure of merit 1 / (error reached² x seconds) of
+    the worst counted bin, splitting over analog): R = 64, α' = 0.5, 0°: 90x (t* 55 s against
+    ~5000 s); R = 16, α' = 0.9, 45°: 6.0x; R = 4, α' = 0.5, 45°: 0.71x (23 tracks a photon; with
+    the importance in the arc length instead of the chord 0.20x); R = 2, α' = 0.99, 0°: 0.71x (arc
+    importance)."""
+    if sphere.radius >= SPHERE_SPLIT_FROM_RADIUS * medium.mean_free_path:
+        return "splitting", (f"lateral splitting at the chord: a sphere of R >= {SPHERE_SPLIT_FROM_RADIUS:g} mean "
+                             "free paths")
+    return "none", f"analog transport: a sphere of R < {SPHERE_SPLIT_FROM_RADIUS:g} mean free paths"
 
 
 def choose_for_total(medium: Medium, theta_i: float) -> dict:

@@ -13,16 +13,16 @@ MEDIUM = ["--sigma-s", "0.9", "--sigma-a", "0.1", "--eta", "1.3"]
 
 def test_trace_a_sphere(tmp_path, run_cli):
     path = tmp_path / "sphere.npz"
-    code, out, err = run_cli(["trace", *MEDIUM, "--sphere", "2", "--photons", "6400", "--seed", "3", "--quiet",
+    code, out, err = run_cli(["trace", *MEDIUM, "--sphere", "8", "--photons", "6400", "--seed", "3", "--quiet",
                               "--output", str(path)])
     assert code == 0, err
     res = Result.load(path)
-    assert res.geometry.kind == "sphere" and res.geometry.radius == 2.0
+    assert res.geometry.kind == "sphere" and res.geometry.radius == 8.0
     x = res.tallies.plane_strip.x
     assert x.stop <= res.geometry.arc_max and x.stop == -x.start and x.width == 0.5  # bins of 0.5 within πR
     assert res.tallies.radial.r.stop <= res.geometry.arc_max
-    assert res.options["variance"]["method"] == "splitting" and res.options["variance"]["radius"] == 2.0
-    assert "sphere R=2" in out
+    assert res.options["variance"]["method"] == "splitting" and res.options["variance"]["radius"] == 8.0
+    assert "sphere R=8" in out
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "two"])
@@ -61,7 +61,8 @@ def test_the_sphere_scenes_load():
     cat = profiles.scenes(geometry="sphere")
     assert len(cat) == 36
     for sc in cat.values():
-        assert sc.regime == "sphere" and sc.plane_estimator == "strip" and sc.variance.name == "splitting"
+        assert sc.regime == "sphere" and sc.plane_estimator == "strip"
+        assert (sc.variance is not None) == (sc.geometry.radius >= 8.0)  # splitting from R = 8 mfp
         spec = sc.tally_spec()
         spec.check_geometry(sc.geometry)  # every bin within πR
         t = sc.target()

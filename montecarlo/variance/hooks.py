@@ -26,14 +26,14 @@ from numba import njit
 from .adjoint import depth_lateral_cell
 from .dwivedi import C_SIZE, G_NU, G_P_DIRECTION, G_P_DISTANCE, GUIDES, dwivedi_direction, dwivedi_flight, \
     dwivedi_survival
-from .splitting import arc_level, lateral_level
+from .splitting import chord_level, lateral_level
 from .windows import MESH_KINDS, V_CELLS, V_GUIDE, V_HEADER, V_KIND
 
 __all__ = ["collision_window", "guided_flight", "guided_survival", "guided_direction"]
 
 _LATERAL = MESH_KINDS["lateral_levels"]
 _DEPTH_LATERAL = MESH_KINDS["depth_lateral"]
-_ARC = MESH_KINDS["arc_levels"]
+_CHORD = MESH_KINDS["chord_levels"]
 _IMPORTANCE = GUIDES["importance"]
 
 
@@ -46,8 +46,8 @@ def collision_window(x, y, z, ux, uy, uz, wv):
         return lateral_level(x, y, wv)
     if kind == _DEPTH_LATERAL:
         return depth_lateral_cell(x, y, z, wv)
-    if kind == _ARC:
-        return arc_level(x, y, z, wv)
+    if kind == _CHORD:
+        return chord_level(x, y, z, wv)
     return 0
 
 

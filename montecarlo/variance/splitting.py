@@ -11,17 +11,17 @@ its window is [W_j / 2, 2 W_j], survival weight W_j, at most 64 copies per split
 level doubles the tracks and halves their weight; moving down is Russian roulette.
 
 On a sphere of radius R (centre (0, 0, -R), entry point at the origin) the same importance is
-evaluated at the chart point of the photon's radial projection onto the surface: (x, y) is replaced
-by the azimuthal-equidistant coordinates (Rγ cos φ, Rγ sin φ), γ the angle at the centre between
-the photon and the entry point, φ = atan2(y, x) (:func:`montecarlo.geometry.sphere_chart`), so that
-rho is the arc length the tallies bin and |y| the chart's distance from the great circle of the
-plane of incidence (:class:`ArcLevels`; the lateral (x, y) of a point past the equator shrinks
-again towards the far pole). Weight windows are unbiased for any importance; this one follows the
-surface's own distance from the entry point.
+evaluated at the photon's radial projection q onto the surface: rho is the chord |q| from the entry
+point and |y| the distance |q_y| from the plane of incidence (:class:`ChordLevels`; as R grows both
+become the chart's arc length and |v|). The chord, not the arc length the tallies bin: diffusion
+from the entry point falls off with the straight distance (Rd ~ exp(-sigma_tr d)), and an
+importance exponential in the arc over-splits a small sphere's far side by orders of magnitude
+(measured: R = 4 mean free paths, alpha' = 0.5, 45°: 79 tracks a photon and 0.2x the analog
+figure of merit). Weight windows are unbiased for any importance.
 
 * configuration: :class:`Splitting` (frozen; :meth:`Splitting.resolve` fills the defaults for
   a scene and validates);
-* kernel hook: :func:`lateral_level` (:func:`arc_level` on a sphere), the mesh's cell lookup,
+* kernel hook: :func:`lateral_level` (:func:`chord_level` on a sphere), the mesh's cell lookup,
   called through :func:`montecarlo.variance.hooks.collision_window` at every collision;
 * registry entry: :data:`TECHNIQUE` (``"splitting"``), and the window generator method
   ``"lateral"``.
@@ -37,16 +37,15 @@ from numba import njit
 
 from bssrdf_ref.geometry import as_geometry
 
-from ..geometry import sphere_chart
 from .technique import Technique
 from .windows import CHECKPOINT, V_MESH, WeightWindows, WindowGenerator, register_mesh
 
-__all__ = ["Splitting", "LateralLevels", "ArcLevels", "lateral_level", "arc_level", "lateral_windows", "TECHNIQUE",
+__all__ = ["Splitting", "LateralLevels", "ChordLevels", "lateral_level", "chord_level", "lateral_windows", "TECHNIQUE",
            "SPHERE_MAX_TRACKS"]
 
 _INV_LN2 = 1.0 / math.log(2.0)
 
-# mesh parameter slots in the kernel vector (after V_MESH); M_RADIUS: the sphere's (ArcLevels only)
+# mesh parameter slots in the kernel vector (after V_MESH); M_RADIUS: the sphere's (ChordLevels only)
 M_KAPPA, M_POWER, M_RHO0, M_RHOMAX, M_PLANE, M_MAXLEVEL, M_RADIUS = range(7)
 
 #: on a sphere, most tracks one photon's family may make (:func:`lateral_windows`): a photon trapped
@@ -131,7 +130,14 @@ class Splitting(Technique):
         out = {"kappa": kappa, "power": float(self.power), "rho0": rho0, "rho_max": rho_max, "plane": plane,
                "max_level": _max_level(self.max_level)}
         g = as_geometry(geometry)
-        if g.kind == "sphere":
+        if g.kind == "sphere":  # the tallies' reach in arc length as the chord of the importance
+            if self.rho_max is None:
+                out["rho_max"] = 2.0 * g.radius * math.sin(min(rho_max, g.arc_max) / (2.0 * g.radius))
+                if self.kappa is None:
+                    out["kappa"] = max(medium.sigma_tr, 0.05 / mfp) + (
+                        math.log(out["rho_max"] / rho0) / out["rho_max"] if out["rho_max"] > rho0 else 0.0)
+                if self.plane is None and plane > 0.0:
+                    out["plane"] = out["kappa"]
             out["radius"] = float(g.radius)
         return out
 
@@ -182,13 +188,14 @@ class LateralLevels:
 
 @register_mesh
 @dataclass(frozen=True)
-class ArcLevels(LateralLevels):
+class ChordLevels(LateralLevels):
     """The mesh of lateral splitting on a sphere of ``radius``: the levels of :class:`LateralLevels`
-    with (x, y) the chart point of the photon's radial projection onto the surface (module docstring)."""
+    with rho the chord from the entry point to the photon's radial projection onto the surface and
+    |y| that projection's distance from the plane of incidence (module docstring)."""
 
     radius: float = 1.0
 
-    kind = "arc_levels"
+    kind = "chord_levels"
 
     def parameters(self) -> list[float]:
         return super().parameters() + [self.radius]
@@ -196,7 +203,7 @@ class ArcLevels(LateralLevels):
 
 def lateral_windows(kappa, power, rho0, rho_max, plane, max_level, radius=None) -> WeightWindows:
     """Windows [W_j / 2, 2 W_j], W_j = 2^-j, survival W_j, on the levels of :class:`LateralLevels`
-    (``radius`` None), or of :class:`ArcLevels` on a sphere of ``radius``, where a flight also meets
+    (``radius`` None), or of :class:`ChordLevels` on a sphere of ``radius``, where a flight also meets
     its window every :data:`~montecarlo.variance.windows.CHECKPOINT` mean free paths and at each
     internal reflection, and a family makes at most :data:`SPHERE_MAX_TRACKS` tracks (a chord across
     the sphere, straight or reflected, spans many levels without a collision)."""
@@ -206,7 +213,7 @@ def lateral_windows(kappa, power, rho0, rho_max, plane, max_level, radius=None) 
         mesh = LateralLevels(kappa, power, rho0, rho_max, plane, max_level)
         return WeightWindows(mesh, 0.5 * target, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=64,
                              max_stack=4096)
-    mesh = ArcLevels(kappa, power, rho0, rho_max, plane, max_level, float(radius))
+    mesh = ChordLevels(kappa, power, rho0, rho_max, plane, max_level, float(radius))
     return WeightWindows(mesh, 0.5 * target, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=64,
                          max_stack=4096, max_tracks=SPHERE_MAX_TRACKS, checkpoint_step=CHECKPOINT,
                          at_reflections=True)
@@ -216,11 +223,17 @@ WindowGenerator.register("lateral", lambda medium, tallies, **kw: Splitting(**kw
 
 
 @njit(cache=True, inline="always")
-def arc_level(x, y, z, wv):
-    """Cell of :class:`ArcLevels` for a photon at (x, y, z) inside the sphere: :func:`lateral_level`
-    at the chart point of its radial projection onto the surface."""
-    u, v = sphere_chart(wv[V_MESH + M_RADIUS], x, y, z)
-    return lateral_level(u, v, wv)
+def chord_level(x, y, z, wv):
+    """Cell of :class:`ChordLevels` for a photon at (x, y, z) inside the sphere: :func:`lateral_level`
+    at the chord from the entry point to its radial projection q onto the surface, |y| = |q_y| (the
+    centre itself projected to the far pole)."""
+    r = wv[V_MESH + M_RADIUS]
+    zc = z + r
+    n = math.sqrt(x * x + y * y + zc * zc)
+    if n == 0.0:
+        return lateral_level(2.0 * r, 0.0, wv)
+    qx, qy, qz = r * x / n, r * y / n, r * zc / n - r
+    return lateral_level(math.sqrt(qx * qx + qz * qz), qy, wv)
 
 
 @njit(cache=True, inline="always")

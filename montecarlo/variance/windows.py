@@ -77,7 +77,7 @@ V_HEADER = V_MESH + MESH_SLOTS
 CHECKPOINT = 1.0
 
 #: mesh kinds the kernel knows (montecarlo.variance.hooks.collision_window dispatches on the code)
-MESH_KINDS = {"lateral_levels": 1, "depth_lateral": 2, "arc_levels": 3}
+MESH_KINDS = {"lateral_levels": 1, "depth_lateral": 2, "chord_levels": 3}
 
 
 #: cells whose bounds a window's fingerprint keeps (:meth:`WeightWindows.fingerprint`)

@@ -1,7 +1,8 @@
 """Lateral splitting on a sphere (its importance in the surface chart) changes only the variance.
 
-* The mesh: a photon's level is the lateral level of its radial projection's chart point
-  (checked against :class:`bssrdf_ref.geometry.Sphere`'s own chart, no kernel).
+* The mesh: a photon's level is the lateral level at the chord from the entry point to its radial
+  projection onto the surface, |y| that projection's distance from the plane of incidence (no
+  kernel); on planes the lateral mesh as before.
 * Splitting against analog transport on a sphere of R = 2 mean free paths, α' = 0.9, η = 1.3 at 45°
   and at 0°: chi-square of the independent runs' great-circle bins (and annuli at 0°) over the bins
   both resolve, between its 0.001 and 0.999 quantiles (false failure 0.002 per tally); totals |z| < 4
@@ -18,7 +19,7 @@ import pytest
 from bssrdf_ref import Medium
 from bssrdf_ref.geometry import Sphere
 from montecarlo import TallySpec, simulate, variance
-from montecarlo.variance.splitting import ArcLevels, arc_level, lateral_level
+from montecarlo.variance.splitting import ChordLevels, chord_level, lateral_level
 from montecarlo.variance.windows import V_MESH
 
 MEDIUM = Medium(sigma_s=0.9, sigma_a=0.1, g=0.0, eta=1.3)
@@ -30,23 +31,28 @@ def _z(a, b):
     return (va - vb) / math.hypot(ea, eb)
 
 
-def test_the_level_is_the_lateral_level_at_the_chart_point():
+def test_the_level_is_the_lateral_level_at_the_chord():
     spec = TallySpec.default(SPHERE)
     cfg, rec, ww = variance.setup("splitting", MEDIUM, spec, 0.0, SPHERE)
-    assert isinstance(ww.mesh, ArcLevels) and rec["radius"] == 2.0
+    assert isinstance(ww.mesh, ChordLevels) and rec["radius"] == 2.0
+    # the tallies' reach in arc length as a chord
+    reach = max(spec.plane_strip.x.stop, spec.radial.r.stop)
+    assert rec["rho_max"] == pytest.approx(2.0 * SPHERE.radius * math.sin(reach / (2.0 * SPHERE.radius)))
     wv = ww.vector()
+    assert wv[V_MESH + 6] == SPHERE.radius
     rng = np.random.default_rng(3)
     c = SPHERE.centre
-    for _ in range(200):
+    levels = set()
+    for _ in range(300):
         d = rng.normal(size=3)
         p = c + rng.uniform(0.01, 1.0) * SPHERE.radius * d / np.linalg.norm(d)  # inside the ball
         q = c + SPHERE.radius * (p - c) / np.linalg.norm(p - c)  # its radial projection
-        u, v = SPHERE.chart(*q)  # the model side's chart, not the kernel's
-        assert arc_level.py_func(*p, wv) == lateral_level.py_func(u, v, wv)
-    # the far pole is at the arc length πR, past the tallies' reach: the top level there
-    far = arc_level.py_func(0.0, 0.0, -2.0 * SPHERE.radius + 1e-9, wv)
-    assert far == lateral_level.py_func(math.pi * SPHERE.radius, 0.0, wv)
-    assert wv[V_MESH + 6] == SPHERE.radius
+        chord = np.linalg.norm(q)
+        level = chord_level.py_func(*p, wv)
+        assert level == lateral_level.py_func(math.sqrt(max(chord**2 - q[1] ** 2, 0.0)), q[1], wv)
+        levels.add(level)
+    assert len(levels) > 5
+    assert chord_level.py_func(0.0, 0.0, -SPHERE.radius, wv) == lateral_level.py_func(2.0 * SPHERE.radius, 0.0, wv)
 
 
 def test_plane_faces_keep_the_lateral_mesh():
@@ -61,7 +67,7 @@ def test_splitting_on_a_sphere_agrees_with_analog(theta_i, bins_chi2):
     a = simulate(MEDIUM, theta_i, 40_000, seed=21, tallies=spec, geometry=SPHERE, progress=False)
     b = simulate(MEDIUM, theta_i, 10_000, seed=22, tallies=spec, geometry=SPHERE, progress=False,
                  variance="splitting")
-    assert b.stats["tracks"] > 2 * b.photons  # it did split
+    assert b.stats["tracks"] > 1.3 * b.photons  # it did split
     tallies = ["plane_strip"] + (["radial"] if theta_i == 0.0 else [])
     for tally in tallies:
         c, dof, lo, hi = bins_chi2(a, b, tally)
