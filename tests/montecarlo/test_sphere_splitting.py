@@ -64,8 +64,8 @@ def test_plane_faces_keep_the_lateral_mesh():
 @pytest.mark.parametrize("theta_i", [45.0, 0.0])
 def test_splitting_on_a_sphere_agrees_with_analog(theta_i, bins_chi2):
     spec = TallySpec.default(SPHERE)
-    a = simulate(MEDIUM, theta_i, 40_000, seed=21, tallies=spec, geometry=SPHERE, progress=False)
-    b = simulate(MEDIUM, theta_i, 10_000, seed=22, tallies=spec, geometry=SPHERE, progress=False,
+    a = simulate(MEDIUM, theta_i, 160_000, seed=21, tallies=spec, geometry=SPHERE, progress=False)
+    b = simulate(MEDIUM, theta_i, 40_000, seed=22, tallies=spec, geometry=SPHERE, progress=False,
                  variance="splitting")
     assert b.stats["tracks"] > 1.3 * b.photons  # it did split
     tallies = ["plane_strip"] + (["radial"] if theta_i == 0.0 else [])
