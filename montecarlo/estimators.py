@@ -18,7 +18,7 @@ from __future__ import annotations
 from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.medium import Medium
 
-__all__ = ["choose", "choose_variance", "choose_slab_variance", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
+__all__ = ["choose", "choose_variance", "choose_slab_variance", "choose_sphere_variance", "SPHERE_SPLIT_FROM_RADIUS", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
            "SLAB_PILOT_THIN", "SLAB_ADJOINT", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
            "PILOT_FROM_THETA", "PILOT_FROM_G"]
 
@@ -65,6 +65,8 @@ def choose_variance(medium: Medium, theta_i: float, geometry=None) -> tuple[str,
     g = as_geometry(geometry)
     if g.kind == "slab":
         return choose_slab_variance(medium, theta_i, g)
+    if g.kind == "sphere":
+        return choose_sphere_variance(medium, theta_i, g)
     a = medium.albedo_reduced
     if a < PILOT_BELOW_ALBEDO or theta_i >= PILOT_FROM_THETA or medium.g >= PILOT_FROM_G:
         return "pilot", (f"pilot windows: α' < {PILOT_BELOW_ALBEDO:g}, θi >= {PILOT_FROM_THETA:g}° or "
@@ -117,6 +119,29 @@ def choose_slab_variance(medium: Medium, theta_i: float, slab) -> tuple[str | di
                                 "a photon")
 
 
+#: on a sphere, lateral splitting from this radius in transport mean free paths, analog transport
+#: below it (:func:`choose_sphere_variance`)
+SPHERE_SPLIT_FROM_RADIUS = 8.0
+
+
+def choose_sphere_variance(medium: Medium, theta_i: float, sphere) -> tuple[str, str]:
+    """(technique, why) on ``sphere``: lateral splitting, its importance at the chord to the
+    photon's radial projection (:mod:`montecarlo.variance.splitting`; the one window technique that
+    serves a sphere: the adjoint's and the pilot's meshes are cells in depth below a plane face),
+    where R >= :data:`SPHERE_SPLIT_FROM_RADIUS` mean free paths; analog transport below.
+
+    Measured in target runs of the catalogue's sphere scenes (benchmarks/bench_target_runs.py, 10 s
+    each, the machine's 2 cores shared, load 3-7; figure of merit 1 / (error reached² x seconds) of
+    the worst counted bin, splitting over analog): R = 64, α' = 0.5, 0°: 90x (t* 55 s against
+    ~5000 s); R = 16, α' = 0.9, 45°: 6.0x; R = 4, α' = 0.5, 45°: 0.71x (23 tracks a photon; with
+    the importance in the arc length instead of the chord 0.20x); R = 2, α' = 0.99, 0°: 0.71x (arc
+    importance)."""
+    if sphere.radius >= SPHERE_SPLIT_FROM_RADIUS * medium.mean_free_path:
+        return "splitting", (f"lateral splitting at the chord: a sphere of R >= {SPHERE_SPLIT_FROM_RADIUS:g} mean "
+                             "free paths")
+    return "none", f"analog transport: a sphere of R < {SPHERE_SPLIT_FROM_RADIUS:g} mean free paths"
+
+
 def choose_for_total(medium: Medium, theta_i: float) -> dict:
     """The technique for the total diffuse reflectance alone: the analog strip tally without
     variance reduction, for every scene.
@@ -142,7 +167,8 @@ def choose(medium: Medium, theta_i: float, r_max: float | None = None, optimize:
     chosen for ``optimize`` (:data:`OPTIMIZE`): ``"bins"``, the rule below; ``"total"``,
     :func:`choose_for_total`.
 
-    Next-event estimation on the plane bins for every scene: the far bins, where the targets
+    On a sphere the analog great-circle strip (a sphere keeps no next-event tally) with
+    :func:`choose_sphere_variance`'s technique. Elsewhere next-event estimation on the plane bins: the far bins, where the targets
     bind, get tracks from the windows and a score from every vertex near them. The per-vertex
     mixture (``PlaneNEE``'s default method) is measured on 14 catalogue scenes
     (benchmarks/estimators.md): the fastest to the scene's target in 8, within 2x of the fastest
@@ -156,9 +182,12 @@ def choose(medium: Medium, theta_i: float, r_max: float | None = None, optimize:
         raise ValueError(f"optimize must be one of {', '.join(OPTIMIZE)}; got {optimize!r}")
     if optimize == "total":
         return choose_for_total(medium, theta_i)
+    var, why_var = choose_variance(medium, theta_i, geometry)
+    if as_geometry(geometry).kind == "sphere":  # a sphere keeps no next-event tally (montecarlo.tallies)
+        return {"plane_estimator": "strip", "nee_method": "mixture", "variance": var, "optimize": "bins",
+                "reason": f"analog great-circle strip: a sphere keeps no next-event tally; {why_var}"}
     far = r_max is not None and r_max / medium.mean_free_path > PER_BIN_BEYOND_MFP
     method = "per-bin" if far else "mixture"
-    var, why_var = choose_variance(medium, theta_i, geometry)
     why = (f"per-bin next-event: bins beyond {PER_BIN_BEYOND_MFP:g} mean free paths" if far
            else "next-event mixture: fastest to the target in 8 of 14 measured scenes, within 2x in 12 "
                 "(benchmarks/estimators.md)")
