@@ -299,6 +299,8 @@ def geometry_words(geometry, side: str) -> str:
     them back); none for the half-space, whose lines are as they were before slabs."""
     if geometry.kind == "halfspace":
         return ""
+    if geometry.kind == "sphere":
+        return f" side={side} radius={float(geometry.radius)!r}"
     below = "" if geometry.eta_below is None else f" eta_below={float(geometry.eta_below)!r}"
     return f" side={side} thickness={float(geometry.thickness)!r}{below}"
 
@@ -414,7 +416,12 @@ def _cmd_profile(args) -> int:
     medium = medium_from_args(args)
     check_csv_output(args)
     theta_i = 0.0 if args.theta_i is None else args.theta_i
-    x = parse_range(args.x, "x") if args.x is not None else np.linspace(-16.0, 16.0, 321)
+    if args.x is not None:
+        x = parse_range(args.x, "x")
+    elif geometry.kind == "sphere" and geometry.arc_max < 16.0:  # the chart ends at the antipode
+        x = np.linspace(-geometry.arc_max, geometry.arc_max, 2 * int(geometry.arc_max / 0.1) + 1)
+    else:
+        x = np.linspace(-16.0, 16.0, 321)
     y = _parse_values("0" if args.y is None else args.y, "y")
     x, y = (a.ravel() for a in np.meshgrid(x, y))  # one line of x per y
     if geometry.kind == "halfspace":
@@ -523,7 +530,7 @@ def add_model_commands(subparsers) -> None:
                     help="incidence angle in [0, 90) degrees (default 0)")
     add_geometry_arguments(sp, side_help="the face: reflect (the top face, Rd; every model) or transmit (a slab's "
                                          "bottom face, Tt(x, y) under the entry point; 'profile mc' dumps a slab "
-                                         "run's bottom face) (default reflect)")
+                                         "run's bottom face) (default reflect)", sphere=True)
     sp.add_argument("--x", metavar="START:STOP:N", help="points along x, both ends included (default -16:16:321)")
     sp.add_argument("--y", default=None, metavar="Y",
                     help="the y of every point (default 0), or START:STOP:N for one line of --x per y")

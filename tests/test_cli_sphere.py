@@ -71,3 +71,34 @@ def test_the_sphere_scenes_load():
         assert (spec.radial is not None) == (sc.theta_i == 0.0)
     radii = sorted({sc.geometry.radius for sc in cat.values()})
     assert radii == [1.0, 2.0, 4.0, 8.0, 16.0, 64.0]
+
+
+def test_profile_a_model_on_a_sphere(run_cli):
+    """``profile MODEL --sphere R`` gives the model's exitance at the chart points (u = x, v = y): the
+    directional dipole with its own geometry, forward and backward sides differing at 45°; by
+    default the points end at the antipode, u = ±πR."""
+    import csv
+    import io
+
+    import numpy as np
+
+    from bssrdf_ref import Medium
+    from bssrdf_ref.geometry import Sphere
+    from bssrdf_ref.models import get_model
+
+    code, out, err = run_cli(["profile", "directional-dipole", *MEDIUM, "--sphere", "2", "--theta-i", "45",
+                              "--x", "-4:4:9"])
+    assert code == 0, err
+    rows = list(csv.DictReader(io.StringIO(out)))
+    x, rd = np.array([float(r["x"]) for r in rows]), np.array([float(r["rd"]) for r in rows])
+    want = get_model("directional-dipole").exitance(Medium(0.9, 0.1, eta=1.3), x, 0.0, 45.0, Sphere(2.0))
+    np.testing.assert_allclose(rd, want, rtol=1e-12)
+    assert rd[5] != rd[3]  # s = +1 and -1: the oblique beam leans forward
+    code, out, err = run_cli(["profile", "standard-dipole", *MEDIUM, "--sphere", "1"])
+    assert code == 0, err
+    x = np.array([float(r["x"]) for r in csv.DictReader(io.StringIO(out))])
+    assert np.isclose(x.max(), np.pi) and np.isclose(x.min(), -np.pi)
+
+
+def test_a_profile_beyond_the_antipode_is_refused_in_one_line(run_cli, one_line_error):
+    one_line_error(*run_cli(["profile", "standard-dipole", *MEDIUM, "--sphere", "1", "--x", "-4:4:9"]), "πR")
