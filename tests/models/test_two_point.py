@@ -210,9 +210,16 @@ def test_plane_plugin_works_on_the_plane_and_is_refused_on_a_sphere():
         p.exitance_between(m, *beam_entry(30.0), [1.0, 0.0, 0.0], [0.0, 0.0, 1.0])
 
 
-def test_single_scattering_is_refused_on_a_sphere():
-    with pytest.raises(ValueError, match="single-scattering has no evaluation on a sphere R=2"):
-        get_model("single-scattering").exitance(Medium(1.0, 0.02), 1.0, 0.0, 0.0, Sphere(2.0))
+def test_single_scattering_on_a_sphere_is_its_own_exact_result():
+    """Single scattering is derived for the sphere (the chord to the exit point and the internally
+    reflected chords): its exitance there is the exact module's, not a plane curve at the chord."""
+    from bssrdf_ref.models.single_scattering_sphere import sphere_single_exitance
+
+    m, sphere, u = Medium(1.0, 0.02, eta=1.3), Sphere(2.0), np.array([-3.0, 1.0, 4.0])
+    model = get_model("single-scattering")
+    assert model.derived_for(sphere)
+    np.testing.assert_allclose(model.exitance(m, u, 0.0, 30.0, sphere), sphere_single_exitance(m, sphere, u, 0.0, 30.0),
+                               rtol=1e-12)
 
 
 def test_radial_plugin_is_taken_at_the_chord():
