@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bin_average import RTOL, SE_FRAC, BinAverages, bin_averages
+from .bin_average import RTOL, SE_FRAC, BinAverages, bin_averages, sphere_strip_averages
 from .store import Reference
 
 __all__ = ["Comparison", "compare", "model_curve", "model_bin_averages", "model_total", "compare_model",
@@ -127,29 +127,41 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
 
 
 def model_bin_averages(model, reference: Reference, order: str | None = None, rtol: float = RTOL,
-                       se_frac: float = SE_FRAC, side: str = "reflect") -> BinAverages:
+                       se_frac: float = SE_FRAC, side: str = "reflect", x_range=None) -> BinAverages:
     """Bin averages of ``model``'s Rd over the reference's rectangles (x bin × strip), each to
     max(``rtol`` relative, ``se_frac`` of the reference's standard error of the bin), by
     :func:`profiles.bin_average.bin_averages`. ``order`` is the reference view whose standard
     errors set the tolerance (default :func:`reference_order` of the model, ``"all"`` for an
     object without ``orders``). On a slab reference the model's exitance on ``side`` of the
-    scene's geometry (``Model.exitance``)."""
+    scene's geometry (``Model.exitance``); on a sphere its exitance at the chart points (u, v),
+    averaged per unit area of the sphere over the great-circle strip's bins
+    (:func:`profiles.bin_average.sphere_strip_averages`, what the tracer's strip scores there).
+    With ``x_range`` (mean free paths), only the bins :func:`compare` would compare within it are
+    held to the tolerance; every other bin keeps the rule's first estimate (a value to draw, not
+    to compare: near the entry point, which no comparison reads, the rule refines the longest)."""
     sc = reference.scene
     order = order or (reference_order(model) if hasattr(model, "orders") else "all")
-    _, _, err = reference.profile(order, side)
+    _, rd, err = reference.profile(order, side)
+    if x_range is not None:
+        held = np.isfinite(compare(rd, reference, x_range=x_range, order=order, side=side).rel_error)
+        err = np.where(held, err, np.inf)
     if sc.geometry.kind == "halfspace":
         def f(x, y):
             return model.rd(sc.medium, x, y, sc.theta_i)
     else:
         def f(x, y):
             return model.exitance(sc.medium, x, y, sc.theta_i, sc.geometry, side)
+    if sc.geometry.kind == "sphere":
+        return sphere_strip_averages(f, sc.geometry, reference.x_edges, 0.5 * reference.strip_width, stderr=err,
+                                     rtol=rtol, se_frac=se_frac)
     return bin_averages(f, reference.x_edges, 0.5 * reference.strip_width, stderr=err, rtol=rtol, se_frac=se_frac)
 
 
 def model_curve(model, reference: Reference, order: str | None = None, rtol: float = RTOL,
-                se_frac: float = SE_FRAC, side: str = "reflect") -> np.ndarray:
-    """The values of :func:`model_bin_averages`: one converged bin average per reference bin."""
-    return model_bin_averages(model, reference, order, rtol, se_frac, side).values
+                se_frac: float = SE_FRAC, side: str = "reflect", x_range=None) -> np.ndarray:
+    """The values of :func:`model_bin_averages`: one converged bin average per reference bin (with
+    ``x_range``, per compared bin of that range)."""
+    return model_bin_averages(model, reference, order, rtol, se_frac, side, x_range).values
 
 
 def model_total(model, reference: Reference, side: str = "reflect") -> float:

@@ -16,6 +16,9 @@ Figure families (``--only`` takes a family or a figure name):
 - ``ground-truth``: each stored reference against its precision target (:mod:`reports.ground_truth`);
 - ``slab``: the slab atlas, where each model stops holding as a slab thins: totals and RMS profile
   errors against τ, the thresholds, the deficit laws (:mod:`reports.slab_atlas`, :mod:`reports.slab_figures`);
+- ``sphere``: the sphere atlas, how each model's great-circle profile errs as the radius of curvature
+  shrinks: RMS error against R σt' with the half-space as its limit, profiles at three radii, the radius
+  below which each model passes 5% (:mod:`reports.sphere_atlas`, :mod:`reports.sphere_figures`);
 - ``emergence``: where emerging light is diffuse on the stability grid, from the stored angular runs,
   and what pbrt's S_w adds to each model's error (:mod:`reports.emergence`, :mod:`reports.emergence_figures`).
 
@@ -23,7 +26,7 @@ Examples
 --------
 >>> from reports import FAMILIES
 >>> list(FAMILIES)
-['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth', 'slab', 'emergence']
+['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth', 'slab', 'sphere', 'emergence']
 """
 
 from __future__ import annotations
@@ -46,12 +49,13 @@ FAMILIES = {
     "render": "Rendering a lit disk: the slides' estimator, rejection control, and the models' images",
     "ground-truth": "Ground truth: each stored reference against its precision target",
     "slab": "Slab atlas: where each model stops holding as a slab thins",
+    "sphere": "Sphere atlas: how each model errs as the radius of curvature shrinks",
     "emergence": "Where emerging light is diffuse, and what S_w adds to each model's radiance",
 }
 
 
 def _figure_names() -> dict[str, str]:
-    from . import accuracy_speed, emergence_figures, ground_truth, paper_profiles, render, slab_atlas
+    from . import accuracy_speed, emergence_figures, ground_truth, paper_profiles, render, slab_atlas, sphere_atlas
 
     names = {paper_profiles.figure_name(t, e): "paper" for t, e, _ in paper_profiles.CASES}
     names[ground_truth.FIGURE] = "ground-truth"
@@ -60,6 +64,7 @@ def _figure_names() -> dict[str, str]:
     names.update({"stability-maps": "stability", "appearance-swatches": "appearance", "appearance-glow": "appearance",
                   "summary-table": "summary"})
     names.update({n: "slab" for n in slab_atlas.FIGURES})
+    names.update({n: "sphere" for n in sphere_atlas.FIGURES})
     names.update({n: "emergence" for n in emergence_figures.FIGURES})
     return names
 
@@ -78,7 +83,7 @@ def family_of(name: str) -> str:
 def _scenes_for(family: str) -> list[str]:
     import profiles
 
-    from . import accuracy_speed, appearance, paper_profiles, slab_atlas, stability_maps
+    from . import accuracy_speed, appearance, paper_profiles, slab_atlas, sphere_atlas, stability_maps
 
     if family == "paper":
         return [paper_profiles.panel_scene(s, t, e) for t, e, _ in paper_profiles.CASES for s, _ in paper_profiles.SIGMA_A]
@@ -91,6 +96,8 @@ def _scenes_for(family: str) -> list[str]:
         return appearance.appearance_scenes()
     if family == "slab":
         return slab_atlas.slab_grid().all_names()
+    if family == "sphere":  # the spheres and the half-space scenes of their media (the limit R -> infinity)
+        return sphere_atlas.scene_names()
     if family in ("render", "ground-truth"):  # no model evaluations: its own disk images / the run records
         return []
     return profiles.scene_names(geometry="halfspace")
@@ -194,10 +201,11 @@ FAMILY_TIMEOUT = 1800.0
 EVALUATION_FREE = ("render", "ground-truth")
 #: the families by their work on a fresh clone, the largest first, so that the last family to
 #: finish is a short one (CPU seconds measured one family after another on the 2-core machine:
-#: render 78, emergence 26, paper 16, slab 11, appearance 7, stability 4, accuracy-speed 3,
+#: render 78, emergence 26, paper 16, slab 11, appearance 7, stability 4, sphere 3 (its evaluations cached;
+#: 7-10 on a fresh clone, measured on stand-in references), accuracy-speed 3,
 #: ground-truth 1, summary 0.1)
-_WORK_ORDER = ("render", "emergence", "paper", "slab", "appearance", "stability", "accuracy-speed", "ground-truth",
-               "summary")
+_WORK_ORDER = ("render", "emergence", "paper", "slab", "appearance", "stability", "sphere", "accuracy-speed",
+               "ground-truth", "summary")
 
 
 def _longest_first(families) -> list[str]:
@@ -208,11 +216,12 @@ def _build_family(fam: str, ev, out_dir: Path) -> dict:
     """Build one family: {"section", "figures", "summary" (the summary family), "seconds"}, or
     {"failed": message with traceback} (one broken family must not take the others down)."""
     from . import (accuracy_speed, appearance, emergence_figures, ground_truth, index, paper_profiles, render,
-                   slab_figures, stability_maps, summary)
+                   slab_figures, sphere_figures, stability_maps, summary)
 
     builders = {"paper": paper_profiles.build, "accuracy-speed": accuracy_speed.build,
                 "stability": stability_maps.build, "appearance": appearance.build, "render": render.build,
-                "ground-truth": ground_truth.build, "slab": slab_figures.build, "emergence": emergence_figures.build}
+                "ground-truth": ground_truth.build, "slab": slab_figures.build, "sphere": sphere_figures.build,
+                "emergence": emergence_figures.build}
     t0 = time.perf_counter()
     try:
         if fam == "summary":
@@ -229,11 +238,11 @@ def _build_family(fam: str, ev, out_dir: Path) -> dict:
             extra = figs[-1].data.get("lead", "")
         elif fam == "ground-truth":
             found = {"catalogue": _catalogue_facts(ev, figs[0].data["rows"])}
-        elif fam in ("slab", "emergence"):
+        elif fam in ("slab", "sphere", "emergence"):
             atlas = figs[-1].data
             found, extra = {fam: atlas["summary"]}, atlas["lead"]
         section = index.figure_section(fam, FAMILIES[fam], figs, out_dir, lead=extra)
-        if fam in ("slab", "emergence"):
+        if fam in ("slab", "sphere", "emergence"):
             section["html"] = atlas["html"]
             section["files"] = [index.relative(p, out_dir) for p in atlas["files"]]
         if found is not None:

@@ -24,10 +24,12 @@ import numpy as np
 import profiles
 from bssrdf_ref.geometry import check_side
 from bssrdf_ref.models import get_model, is_plugin
+from bssrdf_ref.models.base import CURVED
 from bssrdf_ref.numtext import signed as signed_text
 
 __all__ = ["PAPER_MODELS", "MODEL_STYLE", "REFERENCE_STYLE", "ReferenceSet", "Evaluator", "Evaluation", "Health",
-           "Figure", "save_figure", "scene_params", "fmt_pct", "OUT_DIR", "check_models", "model_style", "short_label"]
+           "Figure", "save_figure", "scene_params", "fmt_pct", "OUT_DIR", "check_models", "model_style", "short_label",
+           "holds_from", "crossing"]
 
 OUT_DIR = Path(__file__).with_name("out")
 
@@ -92,6 +94,57 @@ def scene_params(sc) -> dict:
     """(α', θi, η, g) of a scene, the coordinates of the stability maps and of ``advise``."""
     m = sc.medium
     return {"albedo_reduced": m.albedo_reduced, "theta_i": sc.theta_i, "eta": m.eta, "g": m.g}
+
+
+# ---- where an error stays within a tolerance ------------------------------------------------
+def holds_from(taus, ok) -> float | None:
+    """The smallest value of ``taus`` (increasing: a slab's thickness τ, a sphere's radius) from which
+    ``ok`` holds at it and at every larger one; None when it fails at the largest. A value whose
+    ``ok`` is None (no data) is skipped.
+
+    >>> holds_from([0.25, 0.5, 1, 2], [False, True, False, True])
+    2
+    >>> holds_from([0.25, 0.5, 1, 2], [True, None, True, True])
+    0.25
+    >>> holds_from([1, 2], [True, False]) is None
+    True
+    """
+    known = [(t, bool(o)) for t, o in zip(taus, ok) if o is not None]
+    best = None
+    for t, o in reversed(known):
+        if not o:
+            break
+        best = t
+    return best
+
+
+def crossing(taus, err, tolerance: float = 0.05) -> float | None:
+    """The value of ``taus`` where ``err`` (> 0) crosses ``tolerance`` on its way from the last failing
+    one below :func:`holds_from`'s to that passing one, by linear interpolation of log err in log τ;
+    None where there is no such pair (it holds everywhere, fails at the largest, or a value is missing).
+
+    >>> round(crossing([1, 4], [0.2, 0.0125]), 6)  # 0.05 is the geometric mean of the two errors
+    2.0
+    >>> round(crossing([1, 2, 4], [0.2, 0.1, 0.01]), 3)  # between 2 (fails) and 4 (holds)
+    2.464
+    """
+    taus, err = np.asarray(taus, float), np.asarray(err, float)
+    ok = [None if not np.isfinite(e) else bool(e <= tolerance) for e in err]
+    t0 = holds_from(taus, ok)
+    if t0 is None:
+        return None
+    j = int(np.nonzero(taus == t0)[0][0])
+    below = [i for i in range(j) if ok[i] is not None]
+    if not below:
+        return None
+    i = below[-1]
+    if err[j] <= 0 or err[i] <= 0:
+        return float(taus[j])
+    if err[j] == tolerance:
+        return float(taus[j])
+    f = (math.log(tolerance) - math.log(err[i])) / (math.log(err[j]) - math.log(err[i]))
+    return float(math.exp(math.log(taus[i]) + f * (math.log(taus[j]) - math.log(taus[i]))))
+
 
 
 # ---- references ------------------------------------------------------------------------------
@@ -253,6 +306,13 @@ def _profile(model, sc, x, side: str = "reflect"):
 def _evaluate(model_name: str, ref, total, fine_x, repeats: int, points: int, side: str = "reflect") -> dict:
     """The work of one (model, scene, side) job, run in a forked worker."""
     m, sc = get_model(model_name), ref.scene
+    if sc.geometry.kind in CURVED:
+        # a curved surface: the bin averages of the bins compare's default range compares (the
+        # others are drawn only), no total (no surface integral of a model) and no timing
+        curve = profiles.model_curve(m, ref, side=side, x_range=(0.5, 16.0))
+        allv = curve[np.isfinite(curve)]
+        health = Health(int((allv < 0).sum()), int((~np.isfinite(curve)).sum()), int((allv == 0).sum()), curve.size)
+        return {"curve": curve, "total": None, "seconds": None, "health": health, "fine": None}
     curve = profiles.model_curve(m, ref, side=side)
     if total is None:
         total = float(profiles.model_total(m, ref, side))
@@ -432,7 +492,7 @@ class Evaluator:
         """Compile / load the built-in models' kernels once, before forking, for each (model,
         geometry kind, side) of ``kinds``; a plug-in, which might not return, warms up in its own
         workers only."""
-        from bssrdf_ref.geometry import Slab
+        from bssrdf_ref.geometry import Slab, Sphere
 
         medium = profiles.scene("paper-sa0p1-t0-eta1").medium
         x = np.array([0.5, 1.0])
@@ -445,7 +505,7 @@ class Evaluator:
                 if kind == "halfspace":
                     m.rd(medium, x, 0.0, 30.0)
                 else:
-                    m.exitance(medium, x, 0.0, 30.0, Slab(2.0), side)
+                    m.exitance(medium, x, 0.0, 30.0, Sphere(4.0) if kind == "sphere" else Slab(2.0), side)
 
     def _job(self, names, scene_name: str, pending: dict):
         """A job evaluating the (model, side) pairs ``names`` on one scene:
@@ -465,7 +525,7 @@ class Evaluator:
         self._evals[self._evaluation_key(mn, ref, self.fine_x.get(sn), side)] = e
         self._evals_dirty = True
         key = self._total_key(mn, ref.scene, side)
-        if key not in self._totals:
+        if key not in self._totals and v["total"] is not None:
             self._totals[key] = v["total"]
             self._dirty = True
 

@@ -44,7 +44,7 @@ from .common import OUT_DIR, short_label
 __all__ = ["BLOCKS", "ROOT", "claim_rows", "regime_rows", "catalogue_state", "catalogue_lines", "store_size",
            "targets_rows", "collect", "render_block", "blocks_in", "rewrite", "stale_blocks", "pages", "main",
            "markdown_table", "html_table", "claim_count", "labels_note", "CLAIM_NOTE", "slab_rows", "slab_sentences",
-           "SLAB_NOTE", "EMERGENCE_NOTE"]
+           "SLAB_NOTE", "EMERGENCE_NOTE", "sphere_rows", "sphere_sentences", "SPHERE_NOTE"]
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKS = ("findings", "catalogue", "targets", "slab", "emergence")
@@ -237,6 +237,59 @@ def slab_sentences(s: dict) -> list[str]:
                 parts.append(f"{law} falls at k = {v['k']:.2f} ± {v['k_err']:.2f} at α' = {c['albedo']:g} "
                              f"(θi = {c['theta_i']:g}°, η = {c['eta']:g}), transport's asymptote {v['transport']:.2f}")
         out.append("Fitted to the tracer, " + "; ".join(parts) + " (diffusion: 2 and 1).")
+    return out
+
+
+# ---- the sphere atlas ----------------------------------------------------------------------------
+SPHERE_NOTE = ("a cell: the radius R σt' below which the model's RMS relative error of the great-circle profile (|s| in "
+               "[0.5, min(8, πR)] mean free paths) is over 5%, log-interpolated between the catalogue's radii; 'never': "
+               "within 5% at every radius; 'always': over 5% at the largest; the best at R σt' = 1: the model with the "
+               "lowest RMS error on the smallest sphere")
+
+
+def _sphere_cell(m: dict) -> str:
+    if m["kind"] == "crossing":
+        return f"R σt' < {m['radius']:.2g}"
+    return m["kind"]
+
+
+def sphere_rows(s: dict) -> list[list[str]]:
+    """The sphere atlas's findings (:func:`reports.sphere_figures.summary`) per θi and albedo: the
+    best model on the smallest sphere with its RMS error, and each model's radius below which it
+    passes 5%."""
+    models = s["models"]
+    head = ["θi", "α'", f"best at R σt' = {s['radii'][0]:g}" if s["radii"] else "best"]
+    head += [short_label(m) for m in models]
+    rows = [head]
+    for c in s["cells"]:
+        row = [f"{c['theta_i']:g}°", f"{c['albedo']:g}"]
+        if not c["have"]:
+            rows.append(row + ["no reference"] * (1 + len(models)))
+            continue
+        b = c["best_small"]
+        row.append("n/a" if b is None else f"{short_label(b)}, {100 * c['models'][b]['rms_small']:.1f}%")
+        row += [_sphere_cell(c["models"][m]) for m in models]
+        rows.append(row)
+    return rows
+
+
+def sphere_sentences(s: dict) -> list[str]:
+    """What the sphere atlas found, in sentences whose numbers come from :func:`reports.sphere_figures.summary`."""
+    n, miss = s["scenes"], s["missing"]
+    out = []
+    if miss == n:
+        return [f"None of the {n} sphere scenes has a usable reference yet (run 'make references'): the atlas is "
+                "empty."]
+    if miss:
+        out.append(f"{n - miss} of the {n} sphere scenes have a reference; the others are left out.")
+    have = [c for c in s["cells"] if c["have"] and c["best_small"]]
+    for c in have:
+        b = c["best_small"]
+        m = c["models"][b]
+        hs = m["rms_halfspace"]
+        out.append(f"At θi = {c['theta_i']:g}°, α' = {c['albedo']:g} the closest model on the smallest sphere "
+                   f"(R σt' = {s['radii'][0]:g}) is {short_label(b)}, {100 * m['rms_small']:.1f}% RMS"
+                   + ("" if hs is None else f" ({100 * hs:.1f}% on the half-space)") + ".")
     return out
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 __all__ = ["figure_section", "summary_section", "write_index", "relative", "MANIFEST"]
 
 MANIFEST = "manifest.json"
-_ORDER = ("paper", "accuracy-speed", "stability", "emergence", "appearance", "summary", "slab", "render",
+_ORDER = ("paper", "accuracy-speed", "stability", "emergence", "appearance", "summary", "slab", "sphere", "render",
           "ground-truth")
 
 _CSS = """
@@ -130,6 +130,14 @@ def _findings_html(secs: dict) -> str:
                      + f"<p class='files'>{e(facts.SLAB_NOTE[:1].upper() + facts.SLAB_NOTE[1:])}.</p></div>")
     else:
         parts.append("<div><h3>Thin slabs</h3>" + missing("slab") + "</div>")
+    sphere = found("sphere")
+    if sphere is not None:
+        parts.append("<div><h3><a href='#sphere'>Spheres</a>: where each model passes 5% as R shrinks</h3>"
+                     + "".join(f"<p>{e(t)}</p>" for t in facts.sphere_sentences(sphere["sphere"]))
+                     + facts.html_table(facts.sphere_rows(sphere["sphere"]))
+                     + f"<p class='files'>{e(facts.SPHERE_NOTE[:1].upper() + facts.SPHERE_NOTE[1:])}.</p></div>")
+    else:
+        parts.append("<div><h3>Spheres</h3>" + missing("sphere") + "</div>")
     emerge = found("emergence")
     if emerge is not None:
         from .emergence_figures import companion_rows, sentences

@@ -49,6 +49,8 @@ import profiles
 from bssrdf_ref.geometry import Slab
 from bssrdf_ref.models import builtin_model_names, get_model
 
+from .common import crossing, holds_from
+
 __all__ = ["TOLERANCE", "RESOLVED", "SIDES", "TOTALS_ONLY", "SlabGrid", "slab_grid", "atlas_models",
            "profile_models", "prepare", "adding_doubling_totals", "totals_data", "rms_data", "holds_from",
            "crossing", "Threshold", "threshold", "threshold_rows", "DecayFit", "fit_decay", "fit_window", "P_MIN",
@@ -287,54 +289,6 @@ def rms_data(ev, grid: SlabGrid, case, albedo) -> dict:
 
 
 # ---- thresholds --------------------------------------------------------------------------------
-def holds_from(taus, ok) -> float | None:
-    """The smallest τ of ``taus`` (increasing) from which ``ok`` holds at it and at every thicker τ;
-    None when it fails at the thickest. A τ whose ``ok`` is None (no data) is skipped.
-
-    >>> holds_from([0.25, 0.5, 1, 2], [False, True, False, True])
-    2
-    >>> holds_from([0.25, 0.5, 1, 2], [True, None, True, True])
-    0.25
-    >>> holds_from([1, 2], [True, False]) is None
-    True
-    """
-    known = [(t, bool(o)) for t, o in zip(taus, ok) if o is not None]
-    best = None
-    for t, o in reversed(known):
-        if not o:
-            break
-        best = t
-    return best
-
-
-def crossing(taus, err, tolerance: float = TOLERANCE) -> float | None:
-    """The τ where ``err`` (> 0) crosses ``tolerance`` on its way from the last failing τ below
-    :func:`holds_from`'s to that passing one, by linear interpolation of log err in log τ; None
-    where there is no such pair (it holds everywhere, fails at the thickest, or a value is missing).
-
-    >>> round(crossing([1, 4], [0.2, 0.0125]), 6)  # 0.05 is the geometric mean of the two errors
-    2.0
-    >>> round(crossing([1, 2, 4], [0.2, 0.1, 0.01]), 3)  # between 2 (fails) and 4 (holds)
-    2.464
-    """
-    taus, err = np.asarray(taus, float), np.asarray(err, float)
-    ok = [None if not np.isfinite(e) else bool(e <= tolerance) for e in err]
-    t0 = holds_from(taus, ok)
-    if t0 is None:
-        return None
-    j = int(np.nonzero(taus == t0)[0][0])
-    below = [i for i in range(j) if ok[i] is not None]
-    if not below:
-        return None
-    i = below[-1]
-    if err[j] <= 0 or err[i] <= 0:
-        return float(taus[j])
-    if err[j] == tolerance:
-        return float(taus[j])
-    f = (math.log(tolerance) - math.log(err[i])) / (math.log(err[j]) - math.log(err[i]))
-    return float(math.exp(math.log(taus[i]) + f * (math.log(taus[j]) - math.log(taus[i]))))
-
-
 @dataclass(frozen=True)
 class Threshold:
     """Where one model holds on one face of one (case, albedo): :func:`holds_from` of the combined
