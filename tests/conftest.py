@@ -64,7 +64,7 @@ def trace_batch_sums(medium, theta_i, photons, seed, tallies, batches=64, varian
     layout = tallies.layout(as_geometry(geometry).sides)
     diag, raw = trace_batches(p, geometry_vector(geometry, medium.eta, tallies.nee_lateral()), layout.vector, wp,
                               batch_states(seed, batches, 0), n_b, layout.shapes)
-    W, areas, out = tallies.view_weights(), tallies.areas(), {}
+    W, areas, out = tallies.view_weights(), tallies.areas(geometry), {}
     for t in layout.shapes:
         by_view = np.einsum("vc,bc...->bv...", W, raw[t])
         for j, v in enumerate(tallies.views()):

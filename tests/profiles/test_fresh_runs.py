@@ -2,10 +2,11 @@
 
 The stored catalogue records the kernel hash it was traced with, and loading does not require it
 to match; these runs are what catches a kernel that no longer gives the stored numbers. One scene
-of every catalogue family (paper, jensen, narasimhan, stress, map, slab) in the default run
+of every catalogue family (paper, jensen, narasimhan, stress, map, slab, sphere) in the default run
 (256,000 photons each), and in the slow run those again at 1,024,000 photons plus a second scene
 of each family (the per-bin next-event method, 45 deg, α' -> 1, η = 1.5 at 80 deg, η = 1.3, a
-slab's pilot windows). On a slab both faces are held, each on its own bins and statistic.
+slab's pilot windows, a sphere's splitting). On a slab both faces are held, each on its own bins
+and statistic.
 
 Bins. Only bins that both runs resolve well: the stored bin has a relative standard error below
 5%, is not flagged heavy-tailed, and the fresh run's relative error, predicted from the stored
@@ -24,8 +25,8 @@ T² = d' (C_f + D_s R D_s)⁻¹ d, d the difference, held against F(k, B - k) af
 :func:`tests.conftest.hotelling_p`; counting C_s as known makes the reference conservative.
 
 False-failure rates: 1e-4 for the profile and 1e-4 for the total (z-test, |z| < 3.89) per
-scene and face, so about 1.4e-3 for the default run's six scenes (seven faces) and 2.8e-3 for
-the slow run's twelve (fourteen faces).
+scene and face, so about 1.6e-3 for the default run's seven scenes (eight faces) and 3.2e-3 for
+the slow run's fourteen (sixteen faces).
 """
 
 import numpy as np
@@ -37,10 +38,11 @@ from montecarlo.precision import batch_covariance, batch_means, correlation_of
 
 #: one scene per family for the default run (cheapest well-resolved ones: ~1 s each here)
 DEFAULT = ["paper-sa0p01-t45-eta1p3", "jensen-skin1-r-t0", "narasimhan-white-grapefruit-juice-r-t0",
-           "stress-ap0p3-t80-eta1", "map-ap0p9-t85-eta1", "slab-ap0p9-tau1-t0-eta1p3"]
+           "stress-ap0p3-t80-eta1", "map-ap0p9-t85-eta1", "slab-ap0p9-tau1-t0-eta1p3",
+           "sphere-ap0p9-r2-t0-eta1p3"]
 #: a second scene per family for the slow run
 EXTRA = ["paper-sa1-t45-eta1", "jensen-marble-g-t45", "narasimhan-whole-milk-b-t0", "stress-ap0p5-t80-eta1p5",
-         "map-ap0p95-t45-eta1p3", "slab-ap0p5-tau2-t45-eta1"]
+         "map-ap0p95-t45-eta1p3", "slab-ap0p5-tau2-t45-eta1", "sphere-ap0p99-r16-t45-eta1p3"]
 BATCHES = 128
 MAX_BINS = 32
 REL = 0.05
