@@ -85,7 +85,7 @@ def scene_line(sc, stored: bool) -> str:
         share = "every bin" if t.fraction == 1.0 else f"{t.fraction:.0%} of bins"
         budget = f"{t.error:.0%} in {share}" + ("" if t.total_error is None else f", total {t.total_error:.1%}") \
             + ("" if t.max_flagged is None else f", flagged <= {t.max_flagged:.0%}")
-    return (f"{sc.name:38s} {sc.regime:12s} θi={sc.theta_i:4.0f}°  {what:32s} {geometry_text(sc):20s} {budget:30s} "
+    return (f"{sc.name:38s} {sc.regime:12s} θi={sc.theta_i:4.0f}°  {what:32s} {geometry_text(sc):24s} {budget:30s} "
             f"{'stored' if stored else 'missing'}")
 
 

@@ -239,11 +239,12 @@ def test_compare_a_model_on_the_bottom_face(slab_run, run_cli):
 def test_scenes_by_geometry(run_cli):
     _, slab, _ = run_cli(["scenes", "--geometry", "slab"])
     _, half, _ = run_cli(["scenes", "--geometry", "halfspace"])
+    _, sphere, _ = run_cli(["scenes", "--geometry", "sphere"])
     _, every, _ = run_cli(["scenes"])
     names = profiles.scene_names(geometry="slab")
     assert len(names) == 42 and [ln.split()[0] for ln in slab.splitlines()] == names
     assert [ln.split()[0] for ln in half.splitlines()] == profiles.scene_names(geometry="halfspace")
-    assert sorted(every.splitlines()) == sorted(slab.splitlines() + half.splitlines())
+    assert sorted(every.splitlines()) == sorted(slab.splitlines() + half.splitlines() + sphere.splitlines())
     for ln, n in zip(slab.splitlines(), names):
         sc = profiles.scene(n)
         assert f"slab T={sc.geometry.thickness:g} (τ={sc.geometry.thickness / sc.medium.mean_free_path:.3g}" in ln
