@@ -206,20 +206,22 @@ def _finite_positive(what: str):
 
 
 def add_geometry_arguments(p, sides=("reflect", "transmit"), default_side: str = "reflect",
-                           side_help: str = "", thickness_help: str = "", sphere: bool = False) -> None:
+                           side_help: str = "", thickness_help: str = "", sphere: bool = False,
+                           sphere_help: str = "") -> None:
     """The geometry options (:mod:`bssrdf_ref.geometry`): ``--thickness T`` makes the body a slab
     -T < z < 0 (default the half-space), ``--eta-below E`` the index across its bottom face, with
     ``sphere`` ``--sphere R`` a sphere of radius R centred at (0, 0, -R), and (when ``sides``)
     ``--side``, the face a quantity is on, among ``sides`` (default None, read by
-    :func:`side_from_args` as ``default_side``). A thickness, radius or index that is not finite and
-    > 0 is refused as the options are parsed."""
+    :func:`side_from_args` as ``default_side``; ``sphere_help`` replaces the help of ``--sphere``). A
+    thickness, radius or index that is not finite and > 0 is refused as the options are parsed."""
     g = p.add_argument_group("geometry (default the half-space z < 0)")
     if sphere:
         g.add_argument("--sphere", type=_finite_positive("a radius in the medium's length unit (the reciprocal unit "
                                                          "of σ)"), metavar="R",
-                       help="a sphere of radius R > 0 in the medium's length unit, centred at (0, 0, -R) so that the "
-                            "beam enters at the origin, instead of the half-space (tallies in its surface chart: "
-                            "the great-circle strip against the arc length, annuli in arc length, the map)")
+                       help=sphere_help or "a sphere of radius R > 0 in the medium's length unit, centred at (0, 0, "
+                                           "-R) so that the beam enters at the origin, instead of the half-space "
+                                           "(tallies in its surface chart: the great-circle strip against the arc "
+                                           "length, annuli in arc length, the map)")
     g.add_argument("--thickness", type=_finite_positive("a length in the medium's unit (the reciprocal unit of σ)"),
                    metavar="T", help=thickness_help or "a slab -T < z < 0 of thickness T > 0 in the medium's length "
                                                        "unit (the reciprocal unit of σ: τ = T σt' mean free paths) "

@@ -14,7 +14,7 @@ from bssrdf_ref.lazy import lazy_exports
 #: ``import profiles.cli`` does not load the tracer, scipy or the stored references
 _HOMES = {
     **{n: "compare" for n in ("Comparison", "compare", "compare_model", "model_bin_averages", "model_curve",
-                              "model_total", "reference_order")},
+                              "model_total", "reference_order", "compared_range", "has_scene_total")},
     **{n: "catalogue" for n in ("Scene", "regime_of", "scene", "scene_for_medium", "scene_names", "scenes")},
     **{n: "curves" for n in ("Curve", "compare_curve", "read_curve_csv")},
     **{n: "store" for n in ("DATA_DIR", "Reference", "load", "regenerate", "stored", "trace_scene")},
@@ -22,7 +22,7 @@ _HOMES = {
 
 __all__ = ["Scene", "scene", "scene_names", "scenes", "scene_for_medium", "regime_of", "Reference", "load",
            "regenerate", "stored", "trace_scene", "DATA_DIR", "Comparison", "compare", "compare_model",
-           "model_bin_averages", "model_curve", "model_total", "reference_order", "Curve", "read_curve_csv",
+           "model_bin_averages", "model_curve", "model_total", "reference_order", "compared_range", "has_scene_total", "Curve", "read_curve_csv",
            "compare_curve"]
 
 

@@ -102,9 +102,10 @@ def run_scenes(args) -> int:
     return 0
 
 
-def _print_metrics(c) -> None:
+def _print_metrics(c, ref) -> None:
     lo, hi = c.x_range
-    print(f"  bins used         {c.bins} (|x| in [{lo:g}, {hi:g}] mean free paths, reference rel. error < 5%)")
+    where = "the arc length |s|" if ref.scene.geometry.kind == "sphere" else "|x|"
+    print(f"  bins used         {c.bins} ({where} in [{lo:g}, {hi:.3g}] mean free paths, reference rel. error < 5%)")
     if c.bins_left_out:
         where = ", ".join(f"[{a:g}, {b:g}]" for a, b in c.left_out_ranges)
         print(f"  left out          {c.bins_left_out} bin{'s' if c.bins_left_out > 1 else ''} that the curve does "
@@ -118,9 +119,13 @@ def _describe(ref) -> str:
 
 
 def _face(ref, side: str) -> str:
-    """``''`` on the half-space; on a slab which face is compared."""
+    """``''`` on the half-space; on a slab which face is compared; on a sphere that the bins are the
+    great-circle profile's."""
     if ref.scene.geometry.kind == "halfspace":
         return ""
+    if ref.scene.geometry.kind == "sphere":
+        return (f", the great-circle profile (exitance per unit area of the sphere in the strip |v| < "
+                f"{0.5 * ref.strip_width:g} about the plane of incidence, against the signed arc length s)")
     return ", the reflect side (top face, Rd)" if side == "reflect" else \
         ", the transmit side (bottom face, Tt, under the entry point)"
 
@@ -141,32 +146,42 @@ def _require_bins(c, ref, run, side: str = "reflect") -> None:
     if c.bins == 0:
         what = f"run {run}" if run is not None else f"scene {ref.scene.name}"
         face = "" if side == "reflect" else f"'s {side} side"
+        lo, hi = c.x_range
+        where = "the arc length |s|" if ref.scene.geometry.kind == "sphere" else "|x|"
         raise ValueError(f"{'--run' if run is not None else '--scene'} {run or ref.scene.name}: no bin of {what}{face} "
-                         "is precise enough to compare (relative standard error < 5% with |x| in [0.5, 16] mean free "
-                         "paths, not flagged heavy-tailed)")
+                         f"is precise enough to compare (relative standard error < 5% with {where} in [{lo:g}, "
+                         f"{hi:.3g}] mean free paths, not flagged heavy-tailed)")
 
 
 def _compare_model(name: str, ref, run=None, side: str = "reflect") -> CompareOutcome:
     from bssrdf_ref.models import get_model
 
-    from .compare import compare_model, model_curve, reference_order
+    from .compare import compare_model, has_scene_total, model_curve, reference_order
 
     model = get_model(name)
     sc = ref.scene
-    ignores = sc.geometry.kind != "halfspace" and not model.derived_for(sc.geometry)
-    with warnings_once(set(model.geometry_issues(sc.geometry, sc.medium)) if ignores else set()):
+    ignores = sc.geometry.kind == "slab" and not model.derived_for(sc.geometry)
+    curved = sc.geometry.kind == "sphere" and not model.derived_for(sc.geometry)
+    with warnings_once(set(model.geometry_issues(sc.geometry, sc.medium)) if ignores or curved else set()):
         curve = model_curve(model, ref, side=side)
         c = compare_model(model, ref, curve=curve, side=side)
     _require_bins(c, ref, run, side)
-    total = "n/a" if c.total_rel_error is None else f"{signed(100 * c.total_rel_error, 2)}%"
     print(f"model {model.name} {_against(ref, run, side)}")
-    _print_metrics(c)
+    _print_metrics(c, ref)
     ref_total, ref_err = ref.result.total(reference_order(model), side)
-    model_total = ref_total * (1.0 + c.total_rel_error)
-    print(f"  total             {model_total:.5f} vs reference {ref_total:.5f} ± {ref_err:.5f} ({total})")
+    if has_scene_total(model, ref):
+        total = "n/a" if c.total_rel_error is None else f"{signed(100 * c.total_rel_error, 2)}%"
+        model_total = ref_total * (1.0 + c.total_rel_error)
+        print(f"  total             {model_total:.5f} vs reference {ref_total:.5f} ± {ref_err:.5f} ({total})")
+    else:
+        print(f"  total             none: {model.name} has no total on a {sc.geometry.describe()} (no closed form "
+              f"there, and its half-space total is not the sphere's); reference {ref_total:.5f} ± {ref_err:.5f}")
     print(f"  profile time      {1e3 * c.seconds:.3f} ms for {ref.x.size} points")
     if ignores:
         print(f"  note              {model.name} is a half-space model: its reflectance ignores the slab's thickness")
+    if curved:
+        print(f"  note              {model.name} is a half-space model, evaluated between the entry and exit points "
+              f"({model.curved_rule or 'its evaluation between two surface points'})")
     e = ref.x_edges
     x_line = np.linspace(e[0], e[-1], 40 * (e.size - 1) + 1)
     if sc.geometry.kind == "halfspace":
@@ -189,7 +204,7 @@ def _compare_csv(path: str, ref, run=None, side: str = "reflect") -> CompareOutc
     lines = len(curve.ys)
     print(f"curve {path} ({curve.points} points on {lines} line{'s' if lines > 1 else ''} of y) "
           f"{_against(ref, run, side)}")
-    _print_metrics(c)
+    _print_metrics(c, ref)
     if z is not None:
         zu = z[np.isfinite(z)]
         rms = float(np.sqrt(np.mean(zu**2))) if zu.size else float("nan")
@@ -209,11 +224,16 @@ def _compare_csv(path: str, ref, run=None, side: str = "reflect") -> CompareOutc
     else:
         print("  bin averages      Akima interpolation in log Rd along each line (PCHIP in Rd where a value <= 0), "
               "averaged by the adaptive cubature of the models (to 1e-3 or 0.2 of the reference's standard error) "
-              f"(x bin x strip |y| <= {0.5 * ref.strip_width:g}), as for the models")
+              + (f"(u bin x strip |v| <= {0.5 * ref.strip_width:g} of the chart, per unit area of the sphere)"
+                 if ref.scene.geometry.kind == "sphere" else f"(x bin x strip |y| <= {0.5 * ref.strip_width:g})")
+              + ", as for the models")
     if own is None and curve.rd_stderr is not None and not curve.stated_in:
         print("  note              taken as point values: nothing says these values with rd_stderr are bin averages "
               "(a 'profile mc' dump says so in its sidecar: dump it with --output FILE)")
-    if ref.scene.geometry.kind != "halfspace" and "thickness" not in (curve.geometry or {}):
+    if ref.scene.geometry.kind == "sphere" and "radius" not in (curve.geometry or {}):
+        print(f"  note              the file states no sphere: its (x, y) taken as the chart points (u, v) of the "
+              f"{ref.scene.geometry.describe()} (u the signed arc length), as 'profile MODEL --sphere R' writes them")
+    if ref.scene.geometry.kind == "slab" and "thickness" not in (curve.geometry or {}):
         print(f"  note              the file states no slab: taken as the {side} side of the "
               f"{ref.scene.geometry.describe()}")
     if own is None and lines == 1 and ref.scene.theta_i > 0:
@@ -251,11 +271,21 @@ def reference_of_run(path, option: str = "--run"):
 
 def check_geometry_options(args, geometry, what: str, option: str, side: str | None = None) -> str:
     """The side ``--side`` asks for (default reflect; ``side`` instead where given) on ``geometry``,
-    the body of ``what`` (a scene or run named by ``option``): a ``--thickness`` or ``--eta-below``
-    that contradicts it, and a side it lacks, are ``ValueError``."""
+    the body of ``what`` (a scene or run named by ``option``): a ``--thickness``, ``--eta-below`` or
+    ``--sphere`` that contradicts it, and a side it lacks, are ``ValueError``."""
     import math
 
     t, below = getattr(args, "thickness", None), getattr(args, "eta_below", None)
+    radius = getattr(args, "sphere", None)
+    if radius is not None:
+        if t is not None or below is not None:
+            raise ValueError(f"--sphere {radius:g} goes without --thickness and --eta-below (a sphere is not a slab)")
+        if geometry.kind != "sphere":
+            raise ValueError(f"--sphere {radius:g}: {what} is a {geometry.describe()}; leave --sphere out with "
+                             f"{option} (it says its geometry)")
+        if not math.isclose(radius, geometry.radius, rel_tol=1e-9):
+            raise ValueError(f"--sphere {radius:g} contradicts {what}, a {geometry.describe()} (in the medium's length "
+                             f"unit); leave it out with {option}")
     if below is not None and t is None:
         raise ValueError("--eta-below needs --thickness T (it is the index below a slab's bottom face)")
     if t is not None:
@@ -360,5 +390,8 @@ def add_commands(subparsers) -> None:
     add_geometry_arguments(sp, side_help="the face compared: reflect (the top face, Rd) or transmit (a slab's bottom "
                                          "face, Tt; a model needs a transmittance) (default reflect)",
                            thickness_help="the slab's thickness T as a check: the scene or run says its geometry, and "
-                                          "a T (or --eta-below) that contradicts it is refused")
+                                          "a T (or --eta-below) that contradicts it is refused",
+                           sphere_help="the sphere's radius R as a check: the scene or run says its geometry, and an "
+                                       "R that contradicts it (or a sphere beside a slab's options) is refused",
+                           sphere=True)
     sp.set_defaults(func=run_compare)

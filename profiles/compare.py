@@ -2,8 +2,9 @@
 
 Per-bin relative error (curve - reference)/reference, restricted to bins whose reference has a
 relative standard error under ``max_rel_stderr`` (5%), is not flagged as heavy-tailed
-(:func:`montecarlo.precision.heavy_tail`), and whose |x| lies in ``x_range`` (default [0.5, 16]
-mean free paths); reported as max and RMS relative error, plus the relative error of
+(:func:`montecarlo.precision.heavy_tail`), and whose |x| lies in ``x_range`` (default
+:func:`compared_range`: [0.5, 16] mean free paths on a flat surface, on a sphere the arc length |s| in
+[0.5, min(8, πR)], the sphere atlas's); reported as max and RMS relative error, plus the relative error of
 the total. A compared bin where the curve is NaN or infinite is never dropped: its relative
 error is +inf (max and RMS become inf) and its x is listed in ``Comparison.nonfinite_x``.
 A curve that does not reach every bin (a tabulated curve over a shorter x range) is compared on
@@ -22,11 +23,36 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bssrdf_ref.models.base import CURVED
+
 from .bin_average import RTOL, SE_FRAC, BinAverages, bin_averages, sphere_strip_averages
 from .store import Reference
 
-__all__ = ["Comparison", "compare", "model_curve", "model_bin_averages", "model_total", "compare_model",
+__all__ = ["Comparison", "compare", "compared_range", "has_scene_total", "FLAT_RANGE", "SPHERE_S_MAX", "model_curve", "model_bin_averages", "model_total", "compare_model",
            "reference_order"]
+
+
+#: the compared |x| on a flat surface (the half-space, a slab's faces), mean free paths
+FLAT_RANGE = (0.5, 16.0)
+#: the farthest compared arc length |s| on a sphere, mean free paths: the sphere references are traced to
+#: their target out to 8 (profiles/scenes.toml), and the chart ends at the antipode, s = πR
+SPHERE_S_MAX = 8.0
+
+
+def compared_range(scene) -> tuple[float, float]:
+    """The range of |x| in mean free paths that :func:`compare` compares by default on ``scene``
+    (a :class:`profiles.Scene`): :data:`FLAT_RANGE` on a flat surface; on a sphere the arc length
+    |s| in [0.5, min(:data:`SPHERE_S_MAX`, πR)], the range of the sphere atlas
+    (:mod:`reports.sphere_atlas`).
+
+    >>> import profiles
+    >>> compared_range(profiles.scene("sphere-ap0p9-r2-t0-eta1p3"))
+    (0.5, 6.283185307179586)
+    """
+    g = scene.geometry
+    if g.kind != "sphere":
+        return FLAT_RANGE
+    return (FLAT_RANGE[0], min(SPHERE_S_MAX, g.arc_max / scene.medium.mean_free_path))
 
 
 @dataclass(frozen=True)
@@ -67,12 +93,13 @@ def _runs(mask: np.ndarray, edges: np.ndarray) -> tuple[tuple[float, float], ...
     return tuple((float(edges[a]), float(edges[b])) for a, b in zip(starts, stops))
 
 
-def compare(curve, reference: Reference, total: float | None = None, x_range=(0.5, 16.0),
+def compare(curve, reference: Reference, total: float | None = None, x_range=None,
             max_rel_stderr: float = 0.05, seconds: float | None = None, order: str = "all",
             curve_bins=None, covered=None, side: str = "reflect") -> Comparison:
     """Metrics of ``curve`` (values on ``reference.x``) against ``reference``.
 
-    ``x_range`` is in mean free paths 1/σt' of the scene's medium. ``total`` is the curve's
+    ``x_range`` is in mean free paths 1/σt' of the scene's medium (None: :func:`compared_range` of
+    the reference's scene; on a sphere it bounds the arc length |s|). ``total`` is the curve's
     integrated total, compared with the reference total of the same ``order`` when given.
     ``order`` is the scattering-order view of the reference: ``"all"``, or ``"single"`` for a
     single-scattering curve. ``curve_bins``, a boolean per bin, leaves out the bins where the
@@ -91,6 +118,7 @@ def compare(curve, reference: Reference, total: float | None = None, x_range=(0.
     (16, ((7.75, 15.75),))
     """
     x, rd, err = reference.profile(order, side)
+    x_range = compared_range(reference.scene) if x_range is None else x_range
     curve = np.asarray(curve, dtype=float)
     if curve.shape != rd.shape:
         raise ValueError(f"curve must have one value per reference bin ({rd.size}); got shape {curve.shape}")
@@ -164,12 +192,24 @@ def model_curve(model, reference: Reference, order: str | None = None, rtol: flo
     return model_bin_averages(model, reference, order, rtol, se_frac, side, x_range).values
 
 
+def has_scene_total(model, reference: Reference) -> bool:
+    """True when :func:`model_total` gives the model's total on the reference's scene: always on a
+    flat surface (closed form or plane integral), on a curved one only where the model has a closed
+    form there (``Model.has_total_on``; a half-space model's total is not the sphere's)."""
+    g = reference.scene.geometry
+    return g.kind not in CURVED or model.has_total_on(g)
+
+
 def model_total(model, reference: Reference, side: str = "reflect") -> float:
     """The model's total for the scene (on ``side`` of a slab): closed form where it has one, else
-    the plane integral."""
+    the plane integral; on a sphere only a closed form (``ValueError`` for a model without one:
+    :func:`has_scene_total`)."""
     from bssrdf_ref.integrate import plane_integral
 
     sc = reference.scene
+    if not has_scene_total(model, reference):
+        raise ValueError(f"model {model.name} has no total on a {sc.geometry.describe()} (no closed form there; its "
+                         "half-space total is not the sphere's)")
     if sc.geometry.kind == "halfspace":
         return model.total(sc.medium, sc.theta_i) if model.has_total else plane_integral(model, sc.medium, sc.theta_i)
     if model.has_total_on(sc.geometry):
@@ -190,7 +230,9 @@ def compare_model(model, reference: Reference, with_total: bool = True, curve=No
     :func:`reference_order`, timing one point-wise profile on the bin centres (the cost a user
     pays for the curve). ``with_total=False`` skips the total where it needs a plane integral;
     ``curve`` is the model's :func:`model_curve` on this reference where the caller has it;
-    ``side`` the face of a slab reference (a model without it is refused: ``Model.supports``)."""
+    ``side`` the face of a slab reference (a model without it is refused: ``Model.supports``). On a
+    sphere the total is compared only where the model has one there (:func:`has_scene_total`; else
+    ``total_rel_error`` is None)."""
     sc = reference.scene
     if not model.supports(sc.geometry, side):
         raise ValueError(f"model {model.name} has no {side} side on a {sc.geometry.describe()}")
@@ -206,6 +248,7 @@ def compare_model(model, reference: Reference, with_total: bool = True, curve=No
     seconds = time.perf_counter() - t0
     kwargs.setdefault("order", reference_order(model))
     has_total = model.has_total if sc.geometry.kind == "halfspace" else model.has_total_on(sc.geometry)
+    with_total = with_total and has_scene_total(model, reference)  # none on a sphere without a closed form
     total = model_total(model, reference, side) if (with_total or has_total) else None
     if curve is None:
         curve = model_curve(model, reference, order=kwargs["order"], side=side)

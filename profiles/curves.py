@@ -58,8 +58,9 @@ __all__ = ["Curve", "read_curve_csv", "TabulatedCurve", "curve_bin_averages", "b
 
 HEADERS = (("x", "y", "rd"), ("x", "y", "rd", "rd_stderr"))
 COMMENT_KEYS = ("sigma_s", "sigma_a", "g", "eta", "theta_i")
-#: what a slab's sidecar or comment states besides: the face, and the slab (its ``thickness`` and ``eta_below``)
-GEOMETRY_KEYS = ("side", "thickness", "eta_below")
+#: what a slab's or a sphere's sidecar or comment states besides: the face, and the slab (its ``thickness``
+#: and ``eta_below``) or the sphere (its ``radius``)
+GEOMETRY_KEYS = ("side", "thickness", "eta_below", "radius")
 #: what a binned dump's sidecar or comment states (``bssrdf-ref profile mc`` writes them): the tally, its bins
 #: (``grid=START:STOP:N``, N bins, as ``trace --grid`` takes them),
 #: the bins' extent across the plane, and whether the points are the bin centres
@@ -134,14 +135,18 @@ def _comment_pairs(line: str, where: str) -> tuple[dict, dict, dict]:
 
 
 def _sidecar_geometry(doc: dict, side: str) -> dict:
-    """The side and slab a sidecar states (:data:`GEOMETRY_KEYS`); ``{"side": "reflect"}`` alone
-    for a sidecar that states a half-space; empty when it states neither."""
+    """The side and slab or sphere a sidecar states (:data:`GEOMETRY_KEYS`); ``{"side": "reflect"}``
+    alone for a sidecar that states a half-space; empty when it states neither."""
     out = {}
     g = doc.get("geometry")
     if g is not None:
-        if not isinstance(g, dict) or g.get("kind") not in ("halfspace", "slab"):
-            raise ValueError(f"{side}: 'geometry' must be {{'kind': 'slab', 'thickness': T}} or "
-                             f"{{'kind': 'halfspace'}}; got {g!r}")
+        if not isinstance(g, dict) or g.get("kind") not in ("halfspace", "slab", "sphere"):
+            raise ValueError(f"{side}: 'geometry' must be {{'kind': 'slab', 'thickness': T}}, "
+                             f"{{'kind': 'sphere', 'radius': R}} or {{'kind': 'halfspace'}}; got {g!r}")
+        if g["kind"] == "sphere":
+            if "radius" not in g:
+                raise ValueError(f"{side}: says the curve is of a sphere but not its 'radius' (in 'geometry')")
+            out["radius"] = _geometry_value("radius", g["radius"], side)
         if g["kind"] == "slab":
             if "thickness" not in g:
                 raise ValueError(f"{side}: says the curve is of a slab but not its 'thickness' (in 'geometry')")
@@ -327,9 +332,10 @@ def _compared_bins(reference: Reference, x_range, max_rel_stderr: float, side: s
     return np.isfinite(compare(own, reference, x_range=x_range, max_rel_stderr=max_rel_stderr, side=side).rel_error)
 
 
-def required_range(reference: Reference, x_range=(0.5, 16.0), max_rel_stderr: float = 0.05, side: str = "reflect"):
-    """(lo, hi): the x edges of the compared bins (on ``side``), which a curve covers to be
-    compared on all of them; None if no bin is compared."""
+def required_range(reference: Reference, x_range=None, max_rel_stderr: float = 0.05, side: str = "reflect"):
+    """(lo, hi): the x edges of the compared bins (on ``side``; ``x_range`` None: the reference's
+    :func:`profiles.compared_range`), which a curve covers to be compared on all of them; None if no
+    bin is compared."""
     idx = np.nonzero(_compared_bins(reference, x_range, max_rel_stderr, side))[0]
     if not idx.size:
         return None
@@ -389,12 +395,21 @@ def _check_stated(curve: Curve, reference: Reference, side: str = "reflect") -> 
 
 
 def _check_stated_geometry(curve: Curve, reference: Reference, side: str) -> None:
-    """The side and slab the file states (where it states them) are the side compared and the
-    reference's geometry."""
+    """The side and slab or sphere the file states (where it states them) are the side compared and
+    the reference's geometry."""
     g, sc = curve.geometry or {}, reference.scene
     where = f"{curve.source}: {curve.stated_in or 'the file'}"
     if "side" in g and g["side"] != side:
         raise ValueError(f"{where} states side={g['side']}, compared on the {side} side (give --side {g['side']})")
+    if "radius" in g:
+        if "thickness" in g or "eta_below" in g:
+            raise ValueError(f"{where} states both a sphere radius={g['radius']:g} and a slab")
+        if sc.geometry.kind != "sphere":
+            raise ValueError(f"{where} states a sphere radius={g['radius']:g}; scene {sc.name} is a "
+                             f"{sc.geometry.describe()}")
+        if not math.isclose(g["radius"], sc.geometry.radius, rel_tol=1e-6):
+            raise ValueError(f"{where} states radius={g['radius']:g}, scene {sc.name} is a {sc.geometry.describe()}")
+        return
     if "thickness" not in g:
         return
     if sc.geometry.kind != "slab":
@@ -479,7 +494,7 @@ def curve_bin_averages(curve: Curve, reference: Reference,
     return avg, model_curve(TabulatedCurve(curve.ys, curve.x, curve.rd_stderr), reference, side=side)
 
 
-def compare_curve(curve: Curve, reference: Reference, x_range=(0.5, 16.0),
+def compare_curve(curve: Curve, reference: Reference, x_range=None,
                   max_rel_stderr: float = 0.05, side: str = "reflect") -> tuple[Comparison, np.ndarray | None]:
     """:func:`profiles.compare` of the curve's bin averages against the reference's all-orders
     profile on ``side`` (``"transmit"``: a slab's bottom face), on the compared bins the curve

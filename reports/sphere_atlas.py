@@ -33,12 +33,12 @@ budget.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 import profiles
+from profiles.compare import FLAT_RANGE, SPHERE_S_MAX
 
 from .common import crossing, holds_from
 
@@ -47,8 +47,9 @@ __all__ = ["TOLERANCE", "S_MIN", "S_MAX", "PROFILE_RADII", "PROFILE_THETA", "FIG
 
 #: the RMS relative error a model may reach before it is said to fail
 TOLERANCE = 0.05
-#: the compared arc lengths |s|, mean free paths: from S_MIN to min(S_MAX, πR)
-S_MIN, S_MAX = 0.5, 8.0
+#: the compared arc lengths |s|, mean free paths: from S_MIN to min(S_MAX, πR) (``profiles.compared_range``,
+#: the range ``compare`` and ``advise`` use on a sphere)
+S_MIN, S_MAX = FLAT_RANGE[0], SPHERE_S_MAX
 #: the radii (R σt') of the profile figures
 PROFILE_RADII = (1.0, 4.0, 64.0)
 #: the entry angle of the profile figure
@@ -92,8 +93,9 @@ def sphere_grid(scenes=None) -> SphereGrid:
 
 
 def arc_range(sc) -> tuple[float, float]:
-    """The compared |s| of a sphere scene in mean free paths: [0.5, min(8, πR)]."""
-    return (S_MIN, min(S_MAX, math.pi * sc.geometry.radius / sc.medium.mean_free_path))
+    """The compared |s| of a sphere scene in mean free paths: [0.5, min(8, πR)]
+    (:func:`profiles.compared_range`)."""
+    return profiles.compared_range(sc)
 
 
 def halfspace_scene(sc) -> str | None:
