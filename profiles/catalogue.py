@@ -17,6 +17,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -28,7 +29,8 @@ from bssrdf_ref.validation import check_theta_i
 from montecarlo import PlaneNEE, PlaneStrip, Radial, TallySpec, Target, variance as _variance
 from montecarlo.estimators import choose
 
-__all__ = ["Scene", "scene", "scene_names", "scenes", "CATALOGUE", "regime_of", "scene_for_medium", "GEOMETRIES"]
+__all__ = ["Scene", "scene", "scene_names", "scenes", "CATALOGUE", "regime_of", "scene_for_medium", "sphere_x_max",
+           "GEOMETRIES"]
 
 #: the ``geometry`` filters of :func:`scenes` and :func:`scene_names`
 GEOMETRIES = ("all", "halfspace", "slab", "sphere")
@@ -150,22 +152,40 @@ def scene_for_medium(medium: Medium, theta_i: float, error: float = 0.03, time_l
     """A scene that is not in the catalogue: ``medium`` at ``theta_i`` (in ``geometry``, None: the
     half-space), the catalogue's default grid (bins of 0.5 mean free paths out to 16, strip 0.5),
     traced to ``error`` in 95% of the bins out to 8 mean free paths within ``time_limit`` seconds.
-    ``estimator`` (plane_estimator, variance, nee_method) defaults to the choice of
+    On a sphere the grid ends within the arc length πR, as the catalogue's spheres do (its last
+    bin's outer edge at most πR, and at most 10 mean free paths: :func:`sphere_x_max`), the target's
+    bins out to min(8, x_max). ``estimator``
+    (plane_estimator, variance, nee_method) defaults to the choice of
     :func:`montecarlo.estimators.choose`."""
     theta_i = check_theta_i(theta_i)
     geometry = as_geometry(geometry)
+    x_max = 16.0
+    if geometry.kind == "sphere":
+        x_max = sphere_x_max(geometry, medium)
+        if x_max < 0.5:
+            raise ValueError(f"a {geometry.describe()} is R σt' = {geometry.radius / medium.mean_free_path:.3g} mean "
+                             "free paths: its chart holds no bin of 0.5 mean free paths beyond the entry point's "
+                             "(R σt' >= 0.75/π needed)")
     est = choose(medium, theta_i, r_max=8.0 * medium.mean_free_path, geometry=geometry) if estimator is None \
         else estimator
     sc = Scene(name="traced-medium", regime=regime_of(medium, theta_i, geometry=geometry), medium=medium,
-               theta_i=theta_i, geometry=geometry,
+               theta_i=theta_i, geometry=geometry, x_max=x_max,
                  photons=None, seed=int(seed), target_spec=(("error", float(error)), ("fraction", 0.95),
-                                                            ("x_max", 8.0)),
+                                                            ("x_max", min(8.0, x_max))),
                  time_limit=time_limit, plane_estimator=est["plane_estimator"],
                  variance=_variance.parse(est["variance"]),
                  nee_method=est.get("nee_method", "mixture"),
                  note="traced for a medium with no catalogue scene near it")
     sc.target()  # ValueError for a bad error or time limit
     return sc
+
+
+def sphere_x_max(sphere, medium: Medium, bin_width: float = 0.5, limit: float = 10.0) -> float:
+    """The grid's ``x_max`` (mean free paths, a multiple of ``bin_width``) of a scene on ``sphere``,
+    as the catalogue's spheres have it: ``limit`` (10), or less, the largest whose last bin, centred
+    at x_max, ends within the arc length πR (x_max + bin_width/2 <= πR σt'; R σt' = 1: 2.5)."""
+    reach = sphere.arc_max / medium.mean_free_path - 0.5 * bin_width
+    return float(min(limit, bin_width * math.floor(reach / bin_width + 1e-9)))
 
 
 def medium_of(name: str, d: dict) -> Medium:

@@ -17,7 +17,8 @@ from bssrdf_ref.validation import check_theta_i
 
 from . import OUT_DIR, build_reports, family_of
 from .common import PAPER_MODELS, Evaluator, ReferenceSet, check_models
-from .summary import SLAB_MODELS, advise, advise_medium, advise_slab, advise_slab_medium, slab_sides
+from .summary import (SLAB_MODELS, advise, advise_medium, advise_slab, advise_slab_medium, advise_sphere_medium,
+                      slab_sides)
 
 __all__ = ["add_commands", "run_report", "run_advise"]
 
@@ -31,7 +32,9 @@ _EXAMPLES = {
               "  bssrdf-ref advise --sigma-s 1 --sigma-a 0.02 --theta-i 40 --tolerance 0.1\n"
               "  bssrdf-ref advise --material skin1 --channel g --models burley,standard-dipole\n"
               "  bssrdf-ref advise --scene slab-ap0p9-tau2-t0-eta1p3 --side reflect\n"
-              "  bssrdf-ref advise --sigma-s 0.9 --sigma-a 0.1 --eta 1.3 --thickness 2   # both sides of a slab",
+              "  bssrdf-ref advise --sigma-s 0.9 --sigma-a 0.1 --eta 1.3 --thickness 2   # both sides of a slab\n"
+              "  bssrdf-ref advise --scene sphere-ap0p9-r4-t45-eta1p3\n"
+              "  bssrdf-ref advise --sigma-s 0.9 --sigma-a 0.1 --eta 1.3 --theta-i 45 --sphere 4   # a sphere R = 4",
 }
 
 
@@ -73,7 +76,7 @@ def run_advise(args) -> int:
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         raise ValueError(f"--time-limit must be a finite number of seconds > 0; got {args.time_limit:g}")
     geometry = _advise_geometry(args)
-    if geometry is not None:
+    if geometry is not None and geometry.kind == "slab":
         return _run_advise_slab(args, geometry)
     models = _models(args)
     refs = ReferenceSet(profiles.DATA_DIR if args.data is None else args.data, progress=False)
@@ -90,15 +93,21 @@ def run_advise(args) -> int:
     else:
         medium = medium_from_args(args)
         theta = check_theta_i(0.0 if args.theta_i is None else args.theta_i)
-        a = advise_medium(ev, medium, theta, args.tolerance, trace=not args.no_trace, time_limit=args.time_limit,
-                          seed=args.seed, progress=True, log=lambda m: print(m, file=sys.stderr))
+        how = dict(trace=not args.no_trace, time_limit=args.time_limit, seed=args.seed, progress=True,
+                   log=lambda m: print(m, file=sys.stderr))
+        if geometry is not None:  # a sphere: the nearest sphere scene, or a run traced in it
+            a = advise_sphere_medium(ev, medium, theta, geometry, args.tolerance, **how)
+        else:
+            a = advise_medium(ev, medium, theta, args.tolerance, **how)
     sys.stdout.write(a.text())
     return 0
 
 
 def _advise_geometry(args):
-    """The slab ``advise`` answers for (the scene's, or that of ``--thickness``), or None for the
-    half-space; ``ValueError`` for geometry options that contradict a scene or need a slab."""
+    """The slab or sphere ``advise`` answers for a medium (that of ``--thickness`` or ``--sphere``),
+    or the slab of a slab scene; None for the half-space and for a scene that is not a slab (a
+    sphere scene is advised as the half-space's are, on its own bins). ``ValueError`` for geometry
+    options that contradict a scene, need a slab, or a side a sphere lacks."""
     from bssrdf_ref.cli import geometry_from_args
 
     side = getattr(args, "side", None)
@@ -112,10 +121,10 @@ def _advise_geometry(args):
                                side="reflect" if side == "both" else side)
         return sc.geometry if sc.geometry.kind == "slab" else None
     g = geometry_from_args(args)
-    if g.kind == "halfspace":
+    if g.kind != "slab":
         if side not in (None, "reflect"):
-            raise ValueError(f"--side {side} needs a slab (--thickness T): the half-space has one face, reflect")
-        return None
+            raise ValueError(f"--side {side} needs a slab (--thickness T): the {g.describe()} has one face, reflect")
+        return None if g.kind == "halfspace" else g
     return g
 
 
@@ -219,7 +228,12 @@ def add_commands(subparsers) -> None:
                                      "half-space has reflect only",
                            thickness_help="advise for a slab of thickness T > 0 in the medium's length unit "
                                           "(τ = T σt'), from the nearest slab scene in (α', θi, η, g, τ) or a "
-                                          "run traced for it; with --scene a check (the scene says its geometry)")
+                                          "run traced for it; with --scene a check (the scene says its geometry)",
+                           sphere_help="advise for a sphere of radius R > 0 in the medium's length unit (R σt' mean "
+                                       "free paths) on its great-circle profile, from the nearest sphere scene in "
+                                       "(α', θi, η, g, R σt'; R σt' within a quarter octave) or a run traced in it; "
+                                       "with --scene a check (the scene says its geometry)",
+                           sphere=True)
     sp.add_argument("--tolerance", type=float, default=0.05, metavar="T",
                     help="RMS relative error allowed, a fraction (default 0.05 = 5%%)")
     sp.add_argument("--models", action="append", metavar="A,B,...",

@@ -21,6 +21,12 @@ of the catalogue, and :func:`advise_slab_medium` for any medium and thickness th
 slab scene in (α', θi, η, g, τ = T σt', η below) by :data:`NEAR_SLAB`, or a run traced for it.
 A half-space model on a slab gives its half-space reflectance, which ignores the thickness, and
 has no transmittance: it can answer the reflecting side only.
+
+On a sphere (:class:`bssrdf_ref.geometry.Sphere`) :func:`advise` answers for a sphere scene of the
+catalogue on its great-circle profile, the arc length |s| in [0.5, min(8, πR)] mean free paths
+(``profiles.compared_range``: the sphere atlas's bins, area weights and range), and
+:func:`advise_sphere_medium` for any medium and radius through the nearest sphere scene in (α', θi,
+η, g, R σt') by :data:`NEAR_SPHERE`, or a run traced in that sphere.
 """
 
 from __future__ import annotations
@@ -41,7 +47,7 @@ from .common import PAPER_MODELS, fmt_pct, short_label
 __all__ = ["COST_ORDER", "cost_order", "TOLERANCES", "Advice", "advise", "advise_medium", "nearest_scene",
            "summary_rows", "write_tables", "NEAR", "terms_text", "SLAB_MODELS", "SLAB_COST_ORDER", "NEAR_SLAB",
            "SlabAdvice", "advise_slab", "advise_slab_medium", "nearest_slab_scene", "slab_comparisons",
-           "slab_sides"]
+           "slab_sides", "NEAR_SPHERE", "nearest_sphere_scene", "advise_sphere_medium"]
 
 #: cheapest first: median time of a 1001-point profile on this 2-core machine (one thread) over the
 #: catalogue: Burley ~0.04 ms, standard dipole ~0.06 ms, better dipole ~0.08 ms, directional dipole
@@ -55,7 +61,7 @@ TOLERANCES = (0.05, 0.10)
 NEAR = {"albedo_reduced": 0.05, "log_absorption": 0.3, "theta_i": 10.0, "eta": 0.1, "g": 0.1}
 #: how each term is printed
 _TERM_LABEL = {"albedo_reduced": "α'", "log_absorption": "log10(1-α'+0.01)", "theta_i": "θi", "eta": "η", "g": "g",
-               "log_tau": "log2 τ", "eta_below": "η below"}
+               "log_tau": "log2 τ", "eta_below": "η below", "log_radius": "log2 Rσt'"}
 
 assert sorted(COST_ORDER) == sorted(PAPER_MODELS)
 
@@ -79,6 +85,7 @@ class Advice:
     best_rms: float | None = None
     via: str | None = None  # for advise_medium: how the scene was chosen
     bins: int = 0  # reference bins the comparisons use (0: the reference is too noisy to compare)
+    body: str = ""  # on a curved body, what was compared there (the great-circle profile and its range)
 
     def text(self) -> str:
         lines = []
@@ -93,6 +100,8 @@ class Advice:
         else:
             lines.append(f"{self.model}: the cheapest model within {fmt_pct(self.tolerance, 0)} RMS relative error "
                          f"on scene {self.scene} ({fmt_pct(self.rms)})")
+        if self.body:
+            lines.append(f"  on {self.body}")
         lines.append("  models, cheapest first (RMS relative error against the reference):")
         for m, r, st in self.candidates:
             mark = "  <-" if m == self.model else ""
@@ -121,8 +130,20 @@ def advise(ev, scene_name: str, tolerance: float = 0.05) -> Advice:
     ok = [(r, m) for m, r, st in cands if st == "ok" and np.isfinite(r)]
     best_rms, best = min(ok) if ok else (None, None)
     ref = ev.refs.get(scene_name)
-    bins = profiles.compare(ref.rd, ref).bins  # the reference against itself: the bins any comparison uses
-    return Advice(scene_name, float(tolerance), choice, rms_choice, cands, best, best_rms, bins=bins)
+    c = profiles.compare(ref.rd, ref)  # the reference against itself: the bins any comparison uses
+    return Advice(scene_name, float(tolerance), choice, rms_choice, cands, best, best_rms, bins=c.bins,
+                  body=_body_text(ref.scene, c))
+
+
+def _body_text(sc, c) -> str:
+    """What a comparison on a sphere scene compares (empty on a flat one): the great-circle profile, per
+    unit area of the sphere, on the arc lengths of ``c``."""
+    if sc.geometry.kind != "sphere":
+        return ""
+    lo, hi = c.x_range
+    return (f"the {sc.geometry.describe()} (R σt' = {sc.geometry.radius / sc.medium.mean_free_path:.3g}): its "
+            f"great-circle profile per unit area of the sphere, {c.bins} bins with |s| in [{lo:g}, {hi:.3g}] mean "
+            "free paths of arc")
 
 
 def _distance_terms(p: dict, q: dict) -> dict:
@@ -644,4 +665,86 @@ def advise_slab_medium(refs, medium, theta_i: float, geometry, tolerance: float 
     exact = all(v < 1e-9 for v in t.values())
     a.via = (f"using catalogue scene {name} ({_slab_text(_slab_params(sc.medium, sc.theta_i, sc.geometry))}), "
              + ("which matches" if exact else "the nearest to") + f" {asked}: {terms_text(t, NEAR_SLAB)}")
+    return a
+
+
+# ---- advice on a sphere ----------------------------------------------------------------------------
+#: a medium and radius are "near" a sphere scene when every term of :data:`NEAR` is and its radius in
+#: mean free paths R σt' is within a quarter octave of the scene's (|Δlog2(R σt')| <= 0.25; the
+#: catalogue's radii are an octave apart or more, so a radius halfway between two of them in log is
+#: traced rather than answered from either). Measured on the sphere atlas (the paper's six models on
+#: the catalogue's 36 spheres, adjacent radii): the RMS errors change per octave of R σt' by a median
+#: 0.13 and a 90th percentile 0.52 in ln RMS, so about 3% (median) and 13% (90th percentile) of
+#: themselves over a quarter octave
+NEAR_SPHERE = {**NEAR, "log_radius": 0.25}
+
+
+def _sphere_params(medium, theta_i, geometry) -> dict:
+    return {**_params(medium, theta_i), "radius": geometry.radius / medium.mean_free_path}
+
+
+def _sphere_terms(p: dict, q: dict) -> dict:
+    return {**_distance_terms(p, q), "log_radius": abs(math.log2(p["radius"] / q["radius"]))}
+
+
+def _sphere_text(p: dict) -> str:
+    return f"{_medium_text(p)}, R σt' = {p['radius']:.4g}"
+
+
+def nearest_sphere_scene(refs, medium, theta_i: float, geometry) -> tuple[str | None, dict | None, str | None]:
+    """The sphere scene of the catalogue with a usable reference nearest to (α', θi, η, g, R σt') of
+    ``medium`` in the sphere ``geometry``, near in every term of :data:`NEAR_SPHERE`: (name,
+    distance terms, None), or (None, terms of the nearest, why) when none is near."""
+    want = _sphere_params(medium, theta_i, geometry)
+    ranked = []
+    for name, sc in profiles.scenes(geometry="sphere").items():
+        t = _sphere_terms(want, _sphere_params(sc.medium, sc.theta_i, sc.geometry))
+        ranked.append((math.sqrt(sum((t[k] / NEAR_SPHERE[k]) ** 2 for k in NEAR_SPHERE)), name, t))
+    ranked.sort()
+    for _, name, t in ranked:
+        if not all(t[k] <= NEAR_SPHERE[k] + 1e-12 for k in NEAR_SPHERE):
+            break
+        if _usable(refs, name):
+            return name, t, None
+    for _, name, t in ranked:
+        if _usable(refs, name):
+            return None, t, (f"no sphere scene with a reference is near {_sphere_text(want)}; the nearest, {name}, "
+                             f"is near in some terms only: {terms_text(t, NEAR_SPHERE)}")
+    return None, None, (f"no sphere scene has a reference near {_sphere_text(want)} (none is stored: run "
+                        "'make references')")
+
+
+def advise_sphere_medium(ev, medium, theta_i: float, geometry, tolerance: float = 0.05, trace: bool = True,
+                         time_limit: float | None = 60.0, error: float = 0.03, seed: int = 0, progress: bool = True,
+                         log=print) -> Advice:
+    """:func:`advise` on the sphere scene nearest to (medium, θi, sphere ``geometry``) by
+    :data:`NEAR_SPHERE`; when none with a reference is near, the medium is traced in the sphere
+    itself (``trace``; :func:`profiles.scene_for_medium` with the geometry: ``error`` in 95% of the
+    great-circle bins out to min(8, πR) mean free paths of arc, within ``time_limit`` seconds) and
+    the advice is given on that run; ``ValueError`` (saying why) when tracing is off."""
+    name, t, why = nearest_sphere_scene(ev.refs, medium, theta_i, geometry)
+    asked = _sphere_text(_sphere_params(medium, theta_i, geometry))
+    if name is None:
+        if not trace:
+            raise ValueError(why)
+        sc = profiles.scene_for_medium(medium, theta_i, error=error, time_limit=time_limit, seed=seed,
+                                       geometry=geometry)
+        limit = f" within {time_limit:g} s" if time_limit else ""
+        reach = min(8.0, sc.x_max)
+        log(f"{why}: tracing the medium in the {geometry.describe()} itself to {error:.0%} in 95% of the great-circle "
+            f"bins out to {reach:g} mean free paths of arc{limit}")
+        res = profiles.trace_scene(sc, progress=progress)
+        if res.partial:
+            raise KeyboardInterrupt
+        ev.refs.add(profiles.Reference(sc, res))
+        a = advise(ev, sc.name, tolerance)
+        a.via = (f"advice from a run traced for it now (no sphere scene is near {asked}"
+                 f"{'' if t is None else ' in every term'}): {res.photons:,d} photons in "
+                 f"{res.stats['runtime_s']:.0f} s; {res.target_line().strip() or 'a fixed photon budget'}")
+        return a
+    sc = profiles.scene(name)
+    a = advise(ev, name, tolerance)
+    exact = all(v < 1e-9 for v in t.values())
+    a.via = (f"using catalogue scene {name} ({_sphere_text(_sphere_params(sc.medium, sc.theta_i, sc.geometry))}), "
+             + ("which matches" if exact else "the nearest to") + f" {asked}: {terms_text(t, NEAR_SPHERE)}")
     return a
