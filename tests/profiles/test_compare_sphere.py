@@ -142,3 +142,30 @@ def test_contradicting_geometry_is_refused(extra, word, run_cli, one_line_error)
 def test_a_sphere_radius_on_a_flat_scene_is_refused(run_cli, one_line_error):
     one_line_error(*run_cli(["compare", "better-dipole", "--scene", "map-ap0p9-t0-eta1p3", "--sphere", "2"]),
                    "half-space")
+
+
+def test_the_bins_are_averages_per_unit_area_of_the_sphere():
+    """The curve ``compare`` holds against the reference: per bin ∫∫ E J du dv / ∫∫ J du dv over the
+    chart rectangle (u bin x |v| < w/2), J = sin(ρ/R)/(ρ/R) the sphere's area element, here by a
+    Gauss-Legendre product rule of its own (24 x 24 nodes) on the bins far from the entry point, where
+    the area element departs most from the chart's (R = 2: J = 0.6 at s = 3.5)."""
+    ref = profiles.load(SMALL)
+    sc, model = ref.scene, get_model("better-dipole")
+    curve = profiles.model_curve(model, ref)
+    t, w = np.polynomial.legendre.leggauss(24)
+    e, half, R = ref.x_edges, 0.5 * ref.strip_width, sc.geometry.radius
+    checked = 0
+    for i in range(e.size - 1):
+        lo, hi = e[i], e[i + 1]
+        if not 2.0 <= abs(0.5 * (lo + hi)) <= 5.0:
+            continue
+        u = 0.5 * (lo + hi) + 0.5 * (hi - lo) * t
+        v = half * t
+        uu, vv = np.meshgrid(u, v, indexing="ij")
+        rho = np.hypot(uu, vv)
+        jac = np.sin(rho / R) / (rho / R)
+        ww = np.outer(w, w) * jac
+        value = model.exitance(sc.medium, uu, vv, sc.theta_i, sc.geometry)
+        assert curve[i] == pytest.approx(np.sum(ww * value) / np.sum(ww), rel=2e-3), (lo, hi)
+        checked += 1
+    assert checked == 14  # centres ±2, ±2.5, ..., ±5
