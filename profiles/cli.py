@@ -2,7 +2,9 @@
 ``scenes`` (the catalogue; ``--geometry slab`` its slabs) and ``compare`` (a model's or a CSV curve's
 errors against a scene's stored reference, or against a run the user traced, ``--run RUN.npz``; on
 a slab on the face of ``--side``, the slab itself said by the scene or run and checked against
-``--thickness`` and ``--eta-below``).
+``--thickness`` and ``--eta-below``; on a sphere its great-circle profile per unit area of the sphere,
+on the arc lengths |s| in [0.5, min(8, πR)] mean free paths (``profiles.compared_range``, the sphere
+atlas's), the radius checked against ``--sphere``, the total only where a model has one there).
 
 :func:`add_commands` is this package's entry point in the group ``bssrdf_ref.commands``. A package
 above this one adds outputs to ``compare`` through :func:`add_compare_output` (``reports`` adds
@@ -37,7 +39,10 @@ _EXAMPLES = {
                "  bssrdf-ref compare multipole --scene slab-ap0p9-tau2-t0-eta1p3 --side transmit\n"
                "  bssrdf-ref trace --sigma-s 0.9 --sigma-a 0.1 --thickness 2 --photons 1e6 --output slab.npz\n"
                "  bssrdf-ref profile mc --run slab.npz --side transmit --output t.csv\n"
-               "  bssrdf-ref compare --csv t.csv --run slab.npz --side transmit",
+               "  bssrdf-ref compare --csv t.csv --run slab.npz --side transmit\n"
+               "  bssrdf-ref compare directional-dipole --scene sphere-ap0p9-r4-t45-eta1p3   # great-circle profile\n"
+               "  bssrdf-ref profile burley --sigma-s 0.9 --sigma-a 0.1 --eta 1.3 --sphere 4 --output b4.csv\n"
+               "  bssrdf-ref compare --csv b4.csv --scene sphere-ap0p9-r4-t0-eta1p3",
 }
 
 
@@ -380,8 +385,10 @@ def add_commands(subparsers) -> None:
                     "angle, checked against the scene or run. The curve is compared on the bins it reaches\n"
                     "across whole; the output lists those it leaves out. A 'profile mc' dump (bin averages,\n"
                     "its sidecar says over which bins) is compared bin to bin when its bins are the\n"
-                    "reference's, and refused otherwise. A bad file, a curve that reaches no compared bin or\n"
-                    f"a mismatched run is one line and exit code {EXIT_BAD_INPUT}.",
+                    "reference's, and refused otherwise. On a sphere the bins are the great-circle strip's in\n"
+                    "the signed arc length s (per unit area of the sphere), compared on |s| in [0.5, min(8, πR)]\n"
+                    "mean free paths; a model's total only where it has one on a sphere. A bad file, a curve\n"
+                    f"that reaches no compared bin or a mismatched run is one line and exit code {EXIT_BAD_INPUT}.",
         epilog=_EXAMPLES["compare"])
     sp.add_argument("model", metavar="MODEL", nargs="?", help="a registered model (see 'bssrdf-ref models')")
     sp.add_argument("--csv", metavar="FILE", help="a profile curve to compare instead of a model")

@@ -15,11 +15,14 @@ What the numbers are comes from the file's sidecar ``FILE.json`` (:mod:`bssrdf_r
 written with ``--output FILE``): the medium and angle, which must match the scene's, for a
 ``profile mc`` dump that its values are bin averages and over which bins, and for a slab's curve
 the slab (``geometry``: its thickness, and ``eta_below`` where given) and the face (``side``,
-``reflect`` or ``transmit``), which must match the reference's slab and the side compared; a
+``reflect`` or ``transmit``), which must match the reference's slab and the side compared; for a
+sphere's curve (``profile MODEL --sphere R``: x, y the chart's u, v, u the signed arc length) the
+radius (``geometry``: ``{"kind": "sphere", "radius": R}``), which must be the reference's; a
 file that states no geometry is compared on the side asked. Lines starting with
 ``#`` are comments and may say the same as ``key=value`` words (``# sigma_s=1 sigma_a=0.01 g=0
 eta=1 theta_i=45``; ``--comments`` writes them, and files written before the sidecar have them);
-a slab's comment adds ``side=transmit thickness=2.0`` (and ``eta_below=``); where the sidecar
+a slab's comment adds ``side=transmit thickness=2.0`` (and ``eta_below=``), a sphere's
+``side=reflect radius=4.0``; where the sidecar
 and a comment both state a key, they must agree.
 
 Bin averages, as for the built-in models
