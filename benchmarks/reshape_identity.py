@@ -90,6 +90,14 @@ def _cases():
     for name, photons in (("paper-sa1-t45-eta1", 6400), ("jensen-ketchup-g-t0", 6400)):
         yield f"scene-{name}", lambda name=name, photons=photons: _scene_run(name, photons, None)
     yield "scene-target-paper-sa0p1-t45-eta1", lambda: _scene_run("paper-sa0p1-t45-eta1", None, 0.3)
+    # the sphere under the pencil beam, analog and with its splitting (skipped by code before spheres)
+    try:
+        from bssrdf_ref.geometry import Sphere
+    except ImportError:
+        return
+    yield "sphere-r4-t45", lambda: simulate(m2, 45.0, 6400, 9, geometry=Sphere(4.0), progress=False, threads=2)
+    yield "sphere-r16-split", lambda: simulate(m1, 0.0, 3200, 10, geometry=Sphere(16.0), progress=False, threads=2,
+                                               variance="splitting")
 
 
 def _scene_run(name, photons, error):

@@ -52,10 +52,12 @@ import numpy as np
 
 from .validation import require_positive
 
-__all__ = ["HalfSpace", "Slab", "Sphere", "SIDES", "as_geometry", "geometry_from_dict", "check_side"]
+__all__ = ["HalfSpace", "Slab", "Sphere", "SIDES", "SPHERE_LIGHTS", "as_geometry", "geometry_from_dict", "check_side"]
 
 #: every side a geometry may have, in face order: the top face, then the bottom face
 SIDES = ("reflect", "transmit")
+#: a sphere's lights: the pencil beam at P, or a distant light over its whole disk
+SPHERE_LIGHTS = ("beam", "distant")
 
 
 @dataclass(frozen=True)
@@ -124,6 +126,12 @@ class Sphere:
     ----------
     radius : float
         R > 0, in the medium's length unit.
+    light : str
+        ``"beam"`` (default): the pencil beam at P, as on every geometry. ``"distant"``: a distant
+        collimated light travelling -z with unit irradiance across its direction, covering the
+        sphere's whole disk (incident power πR²), so a point at polar angle γ < π/2 from P is lit
+        at incidence θi = γ (the lit sphere; the tracer's launch
+        :func:`montecarlo.geometry.sphere_distant_entry`). P is the point that faces the light.
 
     The surface chart (module docstring) maps a point of the sphere to (u, v) = Rγ (cos φ, sin φ);
     :meth:`point` is its inverse, :meth:`jacobian` its area element, :meth:`cell_area` and
@@ -131,15 +139,23 @@ class Sphere:
     """
 
     radius: float
+    light: str = "beam"
 
     kind = "sphere"
     sides = ("reflect",)
 
     def __post_init__(self):
         object.__setattr__(self, "radius", require_positive("radius", self.radius, "a length > 0 in the medium's unit"))
+        if self.light not in SPHERE_LIGHTS:
+            raise ValueError(f"light must be one of {', '.join(SPHERE_LIGHTS)}; got {self.light!r}")
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "radius": self.radius}
+        return {"kind": self.kind, "radius": self.radius, **({} if self.light == "beam" else {"light": self.light})}
+
+    @property
+    def lit(self) -> bool:
+        """True under the distant light (the lit sphere), False under the pencil beam at P."""
+        return self.light == "distant"
 
     def eta_of_side(self, eta: float, side: str) -> float:
         """Relative index n_medium / n_outside across the surface."""
@@ -147,7 +163,7 @@ class Sphere:
         return eta
 
     def describe(self) -> str:
-        return f"sphere R={self.radius:g}"
+        return f"sphere R={self.radius:g}" + (" lit by a distant light" if self.lit else "")
 
     @property
     def centre(self) -> np.ndarray:

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "array_digest", "array_manifest", "mismatched_arrays", "files_digest"]
+__all__ = ["atomic_write", "array_digest", "array_manifest", "mismatched_arrays", "files_digest", "save_defined_run",
+           "read_defined_run"]
 
 
 def _file_mode() -> int:
@@ -99,3 +100,35 @@ def files_digest(paths, salt: str = "") -> str:
         h.update(p.name.encode())
         h.update(p.read_bytes())
     return h.hexdigest()[:16]
+
+
+def save_defined_run(path, definition: dict, arrays: dict, record: dict) -> Path:
+    """Write ``arrays`` and a manifest (the run's ``definition``, each array's digest, the run's
+    ``record``) as JSON bytes under ``__manifest__`` into one compressed .npz, atomically."""
+    man = {"definition": definition, "arrays": array_manifest(arrays), "record": record}
+    payload = dict(arrays, __manifest__=np.frombuffer(json.dumps(man, sort_keys=True).encode(), dtype=np.uint8))
+    atomic_write(path, lambda f: np.savez_compressed(f, **payload))
+    return Path(path)
+
+
+def read_defined_run(path, definition: dict, what: str, remedy: str) -> tuple[dict, dict]:
+    """(arrays, manifest) of a file :func:`save_defined_run` wrote, with ``ValueError`` in one line
+    (naming ``what`` and the ``remedy``) when it is missing, unreadable, made from another
+    definition than ``definition``, or its arrays do not match their digests."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"no stored {what} ({path}); {remedy}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        man = json.loads(arrays.pop("__manifest__").tobytes().decode())
+    except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: unreadable {what} ({type(exc).__name__}: {exc})") from None
+    if man.get("definition") != definition:
+        have = man.get("definition") or {}
+        diff = sorted(k for k in set(definition) | set(have) if definition.get(k) != have.get(k))
+        raise ValueError(f"{path}: stored run does not match its definition ({', '.join(diff)} differ); {remedy}")
+    bad = mismatched_arrays(arrays, man.get("arrays", {}))
+    if bad or set(arrays) != set(man.get("arrays", {})):
+        raise ValueError(f"{path}: arrays do not match their checksums ({', '.join(bad) or 'other arrays'})")
+    return arrays, man

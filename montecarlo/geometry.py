@@ -35,8 +35,9 @@ A photon moved to the surface is put back on it radially (q scaled to length R).
 the azimuthal-equidistant chart (u, v) = Rγ (cos φ, sin φ) of the exit point (γ the polar angle
 from the entry point at the centre, φ = atan2(y, x)).
 
-The vector: ``[kind, thickness, η below, images, radius]`` (kind 0: the half-space, 1: the slab,
-2: the sphere; η below the relative index n_medium / n_below across the bottom face; the top
+The vector: ``[kind, thickness, η below, images, radius, distant]`` (kind 0: the half-space, 1: the
+slab, 2: the sphere; distant 1 for a sphere under the distant light, whose photons enter across its
+disk, :func:`sphere_distant_entry`, instead of at P; η below the relative index n_medium / n_below across the bottom face; the top
 face's is the medium's η of the launch parameters; images the reflections between a slab's faces
 that a vertex's next-event estimate follows, :func:`reflection_images`).
 """
@@ -52,11 +53,11 @@ from bssrdf_ref.geometry import SIDES, as_geometry
 
 __all__ = ["geometry_vector", "geometry_scalars", "face_hit", "flight_face", "distance_to_face", "move_to_face",
            "face_normal_cos", "sphere_exit_distance", "sphere_reached", "sphere_crossing", "sphere_reflect",
-           "sphere_chart", "face_z", "reflection_images", "G_KIND", "G_THICKNESS", "G_ETA_BELOW", "G_IMAGES",
-           "G_RADIUS", "G_SIZE", "IMAGES_MAX", "HALFSPACE", "SLAB", "SPHERE", "TOP", "BOTTOM", "face_names"]
+           "sphere_chart", "sphere_distant_entry", "face_z", "reflection_images", "G_KIND", "G_THICKNESS", "G_ETA_BELOW", "G_IMAGES",
+           "G_RADIUS", "G_DISTANT", "G_SIZE", "IMAGES_MAX", "HALFSPACE", "SLAB", "SPHERE", "TOP", "BOTTOM", "face_names"]
 
-G_KIND, G_THICKNESS, G_ETA_BELOW, G_IMAGES, G_RADIUS = range(5)
-G_SIZE = 5
+G_KIND, G_THICKNESS, G_ETA_BELOW, G_IMAGES, G_RADIUS, G_DISTANT = range(6)
+G_SIZE = 6
 #: the most reflections between a slab's faces a next-event estimate follows
 IMAGES_MAX = 64
 #: the widest inside angle (degrees) at which light crosses a face that reflects without total
@@ -110,6 +111,7 @@ def geometry_vector(geometry, eta: float, lateral: float = 0.0) -> np.ndarray:
         v[G_IMAGES] = reflection_images(g, eta, lateral)
     if g.kind == "sphere":
         v[G_RADIUS] = g.radius
+        v[G_DISTANT] = 1.0 if g.lit else 0.0
     return v
 
 
@@ -120,9 +122,9 @@ def face_names(geometry) -> tuple[str, ...]:
 
 @njit(cache=True, inline="always")
 def geometry_scalars(gv):
-    """The geometry vector as the tuple (kind, thickness, η below, images, radius) the other
-    functions take."""
-    return gv[G_KIND], gv[G_THICKNESS], gv[G_ETA_BELOW], gv[G_IMAGES], gv[G_RADIUS]
+    """The geometry vector as the tuple (kind, thickness, η below, images, radius, distant) the
+    other functions take."""
+    return gv[G_KIND], gv[G_THICKNESS], gv[G_ETA_BELOW], gv[G_IMAGES], gv[G_RADIUS], gv[G_DISTANT]
 
 
 @njit(cache=True, inline="always")
@@ -227,3 +229,27 @@ def sphere_chart(radius, x, y, z):
         return (0.0 if z > -radius else math.pi * radius), 0.0
     rho = radius * math.atan2(lateral, z + radius)
     return rho * x / lateral, rho * y / lateral
+
+
+@njit(cache=True, inline="always")
+def sphere_distant_entry(radius, eta, xi1, xi2):
+    """Where and how a photon of the distant light (travelling -z, unit irradiance across it)
+    enters the sphere, from two uniforms: the point of the disk at ρ = R sqrt(ξ1), azimuth 2π ξ2
+    (uniform over the disk, so each photon carries the power πR² / N), lifted onto the lit
+    hemisphere, where cos θi = sqrt(1 - ξ1) (the normal's z); the refracted direction
+    ω_t = d/η + (cos θi/η - cos θt) n (Snell's law in vector form, d = (0, 0, -1)). Returns
+    (x, y, z, ux, uy, uz, cos θi); z = -R ξ1 / (1 + cos θi) (that is, R (cos θi - 1), without the
+    cancellation near P). Needs η >= 1 (no total reflection on entry)."""
+    cos_i = math.sqrt(1.0 - xi1)
+    rho = radius * math.sqrt(xi1)
+    phi = 2.0 * math.pi * xi2
+    x = rho * math.cos(phi)
+    y = rho * math.sin(phi)
+    z = -radius * xi1 / (1.0 + cos_i)
+    cos_t = math.sqrt(1.0 - xi1 / (eta * eta))
+    k = cos_i / eta - cos_t
+    inv_r = 1.0 / radius
+    ux = k * x * inv_r
+    uy = k * y * inv_r
+    uz = -1.0 / eta + k * cos_i
+    return x, y, z, ux, uy, uz, cos_i

@@ -8,7 +8,10 @@ Scene (DESIGN §1): the medium fills z < 0; the beam hits the origin travelling
 Weights
 -------
 * **Launch.** The specular reflection R12 = F(cos θi, η) is booked deterministically
-  (``specular``); every photon starts inside with weight T12 = 1 - R12.
+  (``specular``); every photon starts inside with weight T12 = 1 - R12. On a sphere under the
+  distant light each photon enters at its own point of the lit hemisphere
+  (:func:`~montecarlo.geometry.sphere_distant_entry`, two uniforms per photon), so its T12 and
+  its specular part 1 - T12 are its own.
 * **Absorption.** ``analog`` (the default): the photon is absorbed with probability 1 - α,
   else it scatters with its weight unchanged. ``implicit`` (implicit capture): at each
   collision the weight w(1 - α) is absorbed and the photon scatters on with weight αw.
@@ -45,8 +48,9 @@ import numpy as np
 from numba import literally, njit, prange
 
 
-from .geometry import G_ETA_BELOW, G_IMAGES, G_KIND, G_RADIUS, G_THICKNESS, SLAB, SPHERE, TOP, face_normal_cos, \
-    flight_face, geometry_scalars, move_to_face, sphere_chart, sphere_crossing, sphere_reflect
+from .geometry import G_DISTANT, G_ETA_BELOW, G_IMAGES, G_KIND, G_RADIUS, G_THICKNESS, SLAB, SPHERE, TOP, \
+    face_normal_cos, flight_face, geometry_scalars, move_to_face, sphere_chart, sphere_crossing, sphere_distant_entry, \
+    sphere_reflect
 from .rng import uniform, uniform_open
 from .phase import spin
 from .tallies import NEE_METHOD, NEE_MIXTURE, TE_OFFSET, TE_P, TG_BUFFER, TG_NCLS, TG_NEE_BOTTOM, TG_NEE_TOP, \
@@ -315,6 +319,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot, curved):
     split = p[P_SPLIT] != 0.0
     gs = geometry_scalars(gv)
     radius = gs[G_RADIUS]
+    distant = curved and gs[G_DISTANT] != 0.0  # the lit sphere: each photon enters at its own point
     eta_below = gs[G_ETA_BELOW] if gs[G_KIND] == SLAB else eta
     eta_out_below = 1.0 / eta_below
     ux0 = p[P_UX0]
@@ -348,6 +353,7 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot, curved):
 
     escaped = 0.0
     absorbed = 0.0
+    specular = 0.0  # the distant light's, photon by photon
     cut_off = 0.0
     roulette = 0.0
     transmitted = 0.0
@@ -366,8 +372,13 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot, curved):
         if i_photon & 63 == 0:
             ctl[1 + slot] = i_photon
         n_traced += 1
-        # ---- launch: refracted beam at the origin, specular part booked apart
-        x, y, z, ux, uy, uz, w = launch(ux0, uz0, w0)
+        # ---- launch: refracted beam at the origin (or across the lit sphere), specular part booked apart
+        if distant:
+            x, y, z, ux, uy, uz, cos_i = sphere_distant_entry(radius, eta, uniform(rng), uniform(rng))
+            w = 1.0 - fresnel_unpolarized(cos_i, eta)
+            specular += 1.0 - w
+        else:
+            x, y, z, ux, uy, uz, w = launch(ux0, uz0, w0)
         n = np.int64(0)
         sp = 0
         family = 0
@@ -561,7 +572,10 @@ def _trace(p, gv, tg, wp, rng, rng_t, n_photons, diag, buf, ctl, slot, curved):
     diag[D_ABSORBED] += absorbed
     diag[D_CUT_OFF] += cut_off
     ctl[1 + slot] = n_traced
-    diag[D_SPECULAR] += n_traced * (1.0 - w0)
+    if distant:
+        diag[D_SPECULAR] += specular
+    else:
+        diag[D_SPECULAR] += n_traced * (1.0 - w0)
     diag[D_ROULETTE] += roulette
     diag[D_SCATTERINGS] += scatterings
     diag[D_BOUNDARY] += boundary

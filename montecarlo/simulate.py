@@ -158,6 +158,20 @@ def _estimator_options(absorption, boundary, batches, max_events, w_min, roulett
             "w_min": w_min, "roulette_survival": rs}
 
 
+def _check_distant_light(geometry, theta_i: float, medium: Medium) -> None:
+    """``ValueError`` in one line for a lit sphere (:class:`bssrdf_ref.geometry.Sphere` with the
+    distant light) at θi != 0 (the light's direction defines P, so θi is 0 by construction) or with
+    η < 1 (part of its light would reflect totally on entry, which its launch does not handle)."""
+    if not getattr(geometry, "lit", False):
+        return
+    if theta_i != 0.0:
+        raise ValueError(f"theta_i must be 0 for a {geometry.describe()} (the light travels -z onto P, and each "
+                         f"point of the lit half has its own incidence); got {theta_i:g}")
+    if medium.eta < 1.0:
+        raise ValueError(f"eta must be >= 1 for a {geometry.describe()} (its entry does not handle total "
+                         f"reflection); got {medium.eta:g}")
+
+
 def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tallies: TallySpec | None = None,
              threads: int | None = None, *, batches: int = DEFAULTS["batches"],
              absorption: str = DEFAULTS["absorption"], boundary: str = DEFAULTS["boundary"],
@@ -170,6 +184,7 @@ def plan_run(medium: Medium, theta_i: float, photons: int | None, seed: int, tal
         raise ValueError(f"medium must be a bssrdf_ref.Medium; got {type(medium).__name__}")
     theta_i = check_theta_i(theta_i)
     geometry = as_geometry(geometry)
+    _check_distant_light(geometry, theta_i, medium)
     if target is not None and not isinstance(target, Target):
         raise ValueError(f"target must be a montecarlo.Target or None; got {type(target).__name__}")
     if photons is None:

@@ -41,7 +41,6 @@ Examples
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 import zlib
@@ -50,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bssrdf_ref.storage import array_manifest, atomic_write, mismatched_arrays
+from bssrdf_ref.storage import read_defined_run, save_defined_run
 
 from .catalogue import scene, scene_names
 from .store import DATA_DIR
@@ -159,11 +158,7 @@ def save(d: dict, res, path, cpu_seconds: float = float("nan")) -> Path:
     """Store the run ``res`` of definition ``d`` at ``path`` (atomically); refuse a partial run."""
     if res.partial:
         raise ValueError(f"{d['scene']}: the run was interrupted; a partial run is not stored")
-    arrays = _arrays(res)
-    man = {"definition": d, "arrays": array_manifest(arrays), "record": _record(res, cpu_seconds)}
-    payload = dict(arrays, __manifest__=np.frombuffer(json.dumps(man, sort_keys=True).encode(), dtype=np.uint8))
-    atomic_write(path, lambda f: np.savez_compressed(f, **payload))
-    return Path(path)
+    return save_defined_run(path, d, _arrays(res), _record(res, cpu_seconds))
 
 
 @dataclass(frozen=True)
@@ -223,22 +218,7 @@ def load(name: str, data_dir=EMERGENCE_DIR, scale: float = 1.0) -> AngularRun:
     made from another definition than :func:`definition` (``name``, ``scale``) gives now."""
     want = definition(name, scale)
     path = run_path(name, data_dir)
-    if not path.exists():
-        raise ValueError(f"no stored emergence run for {name} ({path}); run python -m profiles.emergence_runs")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-        man = json.loads(arrays.pop("__manifest__").tobytes().decode())
-    except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: unreadable emergence run ({type(exc).__name__}: {exc})") from None
-    if man.get("definition") != want:
-        have = man.get("definition") or {}
-        diff = sorted(k for k in set(want) | set(have) if want.get(k) != have.get(k))
-        raise ValueError(f"{path}: stored run does not match its definition ({', '.join(diff)} differ); "
-                         "run python -m profiles.emergence_runs")
-    bad = mismatched_arrays(arrays, man.get("arrays", {}))
-    if bad or set(arrays) != set(man.get("arrays", {})):
-        raise ValueError(f"{path}: arrays do not match their checksums ({', '.join(bad) or 'other arrays'})")
+    arrays, man = read_defined_run(path, want, f"emergence run for {name}", "run python -m profiles.emergence_runs")
     _check_values(arrays, want, path)
     out = {k: (v.astype(np.float64) if v.dtype == np.float32 else v) for k, v in arrays.items()}
     return AngularRun(definition=want, record=man["record"], arrays=out)

@@ -140,6 +140,9 @@ def serves(cfg, geometry) -> None:
     g = as_geometry(geometry)
     if g.kind not in cfg.geometries:
         raise ValueError(f"variance {cfg.name} cannot serve a {g.describe()}: {cfg.geometry_note}")
+    if getattr(g, "lit", False):
+        raise ValueError(f"variance {cfg.name} cannot serve a {g.describe()}: its importance is about one entry "
+                         f"point, and the distant light enters everywhere on the lit half")
 
 
 def kernel_vector(cfg, params: dict, ww) -> np.ndarray:
