@@ -60,7 +60,7 @@ RADII = (10.0, 40.0)
 BINS = 45
 BATCHES = 64
 #: photons per run, by radius
-PHOTONS = {10.0: 4_000_000, 40.0: 4_000_000}
+PHOTONS = {10.0: 16_000_000, 40.0: 32_000_000}
 
 
 def runs() -> list[tuple[float, str]]:
