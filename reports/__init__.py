@@ -19,6 +19,9 @@ Figure families (``--only`` takes a family or a figure name):
 - ``sphere``: the sphere atlas, how each model's great-circle profile errs as the radius of curvature
   shrinks: RMS error against R σt' with the half-space as its limit, profiles at three radii, the radius
   below which each model passes 5% (:mod:`reports.sphere_atlas`, :mod:`reports.sphere_figures`);
+- ``lit-sphere``: a sphere of white grapefruit juice under a distant light, the tracer's image beside
+  each model's (converged and through the slides' estimator) with its RMSE, the form of the directional
+  dipole's technical report's first figure (:mod:`reports.lit_sphere`);
 - ``emergence``: where emerging light is diffuse on the stability grid, from the stored angular runs,
   and what pbrt's S_w adds to each model's error (:mod:`reports.emergence`, :mod:`reports.emergence_figures`).
 
@@ -26,7 +29,7 @@ Examples
 --------
 >>> from reports import FAMILIES
 >>> list(FAMILIES)
-['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth', 'slab', 'sphere', 'emergence']
+['paper', 'accuracy-speed', 'stability', 'appearance', 'summary', 'render', 'ground-truth', 'slab', 'sphere', 'lit-sphere', 'emergence']
 """
 
 from __future__ import annotations
@@ -50,12 +53,14 @@ FAMILIES = {
     "ground-truth": "Ground truth: each stored reference against its precision target",
     "slab": "Slab atlas: where each model stops holding as a slab thins",
     "sphere": "Sphere atlas: how each model errs as the radius of curvature shrinks",
+    "lit-sphere": "A lit sphere: each model's image against the tracer's, with its RMSE",
     "emergence": "Where emerging light is diffuse, and what S_w adds to each model's radiance",
 }
 
 
 def _figure_names() -> dict[str, str]:
-    from . import accuracy_speed, emergence_figures, ground_truth, paper_profiles, render, slab_atlas, sphere_atlas
+    from . import accuracy_speed, emergence_figures, ground_truth, lit_sphere, paper_profiles, render, slab_atlas, \
+        sphere_atlas
 
     names = {paper_profiles.figure_name(t, e): "paper" for t, e, _ in paper_profiles.CASES}
     names[ground_truth.FIGURE] = "ground-truth"
@@ -65,6 +70,7 @@ def _figure_names() -> dict[str, str]:
                   "summary-table": "summary"})
     names.update({n: "slab" for n in slab_atlas.FIGURES})
     names.update({n: "sphere" for n in sphere_atlas.FIGURES})
+    names.update({n: "lit-sphere" for n in lit_sphere.FIGURES})
     names.update({n: "emergence" for n in emergence_figures.FIGURES})
     return names
 
@@ -98,7 +104,7 @@ def _scenes_for(family: str) -> list[str]:
         return slab_atlas.slab_grid().all_names()
     if family == "sphere":  # the spheres and the half-space scenes of their media (the limit R -> infinity)
         return sphere_atlas.scene_names()
-    if family in ("render", "ground-truth"):  # no model evaluations: its own disk images / the run records
+    if family in EVALUATION_FREE:  # no model evaluations: its own images / the run records
         return []
     return profiles.scene_names(geometry="halfspace")
 
@@ -198,14 +204,14 @@ def _fork_is_safe() -> bool:
 #: seconds a figure family may take before it is stopped and reported as failed
 FAMILY_TIMEOUT = 1800.0
 #: the families that read no model evaluation (:func:`_scenes_for`): they start before the evaluations
-EVALUATION_FREE = ("render", "ground-truth")
+EVALUATION_FREE = ("render", "ground-truth", "lit-sphere")
 #: the families by their work on a fresh clone, the largest first, so that the last family to
 #: finish is a short one (CPU seconds measured one family after another on the 2-core machine:
 #: render 78, emergence 26, paper 16, slab 11, appearance 7, stability 4, sphere 3 (its evaluations cached;
 #: 7-10 on a fresh clone, measured on stand-in references), accuracy-speed 3,
 #: ground-truth 1, summary 0.1)
-_WORK_ORDER = ("render", "emergence", "paper", "slab", "appearance", "stability", "sphere", "accuracy-speed",
-               "ground-truth", "summary")
+_WORK_ORDER = ("render", "emergence", "paper", "slab", "lit-sphere", "appearance", "stability", "sphere",
+               "accuracy-speed", "ground-truth", "summary")
 
 
 def _longest_first(families) -> list[str]:
@@ -215,13 +221,13 @@ def _longest_first(families) -> list[str]:
 def _build_family(fam: str, ev, out_dir: Path) -> dict:
     """Build one family: {"section", "figures", "summary" (the summary family), "seconds"}, or
     {"failed": message with traceback} (one broken family must not take the others down)."""
-    from . import (accuracy_speed, appearance, emergence_figures, ground_truth, index, paper_profiles, render,
-                   slab_figures, sphere_figures, stability_maps, summary)
+    from . import (accuracy_speed, appearance, emergence_figures, ground_truth, index, lit_sphere, paper_profiles,
+                   render, slab_figures, sphere_figures, stability_maps, summary)
 
     builders = {"paper": paper_profiles.build, "accuracy-speed": accuracy_speed.build,
                 "stability": stability_maps.build, "appearance": appearance.build, "render": render.build,
                 "ground-truth": ground_truth.build, "slab": slab_figures.build, "sphere": sphere_figures.build,
-                "emergence": emergence_figures.build}
+                "emergence": emergence_figures.build, "lit-sphere": lit_sphere.build}
     t0 = time.perf_counter()
     try:
         if fam == "summary":
@@ -234,7 +240,7 @@ def _build_family(fam: str, ev, out_dir: Path) -> dict:
         if fam == "paper":
             found = {"claim": _write_paper_claim(figs, out_dir)}
             extra = paper_profiles.KNOWN_REASONS
-        elif fam == "render":
+        elif fam in ("render", "lit-sphere"):
             extra = figs[-1].data.get("lead", "")
         elif fam == "ground-truth":
             found = {"catalogue": _catalogue_facts(ev, figs[0].data["rows"])}
@@ -242,7 +248,8 @@ def _build_family(fam: str, ev, out_dir: Path) -> dict:
             atlas = figs[-1].data
             found, extra = {fam: atlas["summary"]}, atlas["lead"]
         section = index.figure_section(fam, FAMILIES[fam], figs, out_dir, lead=extra)
-        if fam in ("slab", "sphere", "emergence"):
+        if fam in ("slab", "sphere", "emergence", "lit-sphere"):
+            atlas = figs[-1].data
             section["html"] = atlas["html"]
             section["files"] = [index.relative(p, out_dir) for p in atlas["files"]]
         if found is not None:

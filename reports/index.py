@@ -14,7 +14,8 @@ from pathlib import Path
 __all__ = ["figure_section", "summary_section", "write_index", "relative", "MANIFEST"]
 
 MANIFEST = "manifest.json"
-_ORDER = ("paper", "accuracy-speed", "stability", "emergence", "appearance", "summary", "slab", "sphere", "render",
+_ORDER = ("paper", "accuracy-speed", "stability", "emergence", "appearance", "summary", "slab", "sphere", "lit-sphere",
+          "render",
           "ground-truth")
 
 _CSS = """
