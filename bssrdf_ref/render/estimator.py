@@ -49,21 +49,12 @@ import numpy as np
 from numba import njit
 
 from ..medium import Medium
+from .draws import hash_uniform
 from .scene import Frame, Light
 
 __all__ = ["Progressive", "Render", "render", "select_pairs"]
 
 _BLOCK_PAIRS = 1 << 20  # kept-pair buffers per block of samples
-
-
-@njit(cache=True, inline="always")
-def _hash_uniform(key, i, j):
-    """A uniform in [0, 1) from (key, i, j): splitmix64's finaliser of a Weyl-sequence sum."""
-    z = key + np.uint64(i) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(j) * np.uint64(0xD1B54A32D192ED03)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    z = z ^ (z >> np.uint64(31))
-    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 @njit(cache=True)
@@ -86,7 +77,7 @@ def select_pairs(px, py, sx, sy, cos_phi, sin_phi, sigma_tr, rejection, key, fir
                 dy = py[o] - y0
                 p[o] = math.exp(-sigma_tr * math.sqrt(dx * dx + dy * dy))
         for o in range(px.size):
-            if rejection and _hash_uniform(key, first + s, o) >= p[o]:
+            if rejection and hash_uniform(key, first + s, o) >= p[o]:
                 continue
             dx = px[o] - x0
             dy = py[o] - y0
