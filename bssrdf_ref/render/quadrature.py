@@ -52,7 +52,7 @@ from ..integrate import gauss_panels, plane_integral
 from ..medium import Medium
 from .scene import Frame, Light
 
-__all__ = ["exitance", "exitance_image", "light_total", "expected_power", "sky_directions"]
+__all__ = ["exitance", "exitance_image", "light_total", "expected_power", "sky_directions", "peak_length"]
 
 _T_HALF = np.array([0.0, 1e-5, 1e-4, 1e-3, 4e-3, 0.012, 0.03, 0.06, 0.1, 0.16, 0.24, 0.34, 0.5])
 _CHUNK = 1 << 21  # kernel evaluations per block
@@ -121,7 +121,7 @@ def _kernel(model, medium: Medium, light: Light, refine: int, psi_order: int):
     return _RadialKernel(lambda rho: sum(w * model.rd(medium, rho, 0.0, t) for t, w in zip(thetas, weights)))
 
 
-def _length_scale(medium: Medium) -> float:
+def peak_length(medium: Medium) -> float:
     """The shortest length of Rd's peak: the mean free path, reduced or not."""
     return min(1.0 / medium.sigma_t_reduced, 1.0 / medium.sigma_t)
 
@@ -164,7 +164,7 @@ def _exitance_points(kernel, medium, radius, d, alpha, refine, t_order):
     out = np.zeros(d.size)
     inside = d < radius
     if inside.any():
-        out[inside] = _inside_part(kernel, radius - d[inside], _length_scale(medium), refine)
+        out[inside] = _inside_part(kernel, radius - d[inside], peak_length(medium), refine)
     pos = d > 0.0
     if pos.any():
         out[pos] += _arc_part(kernel, d[pos], alpha[pos], radius, refine, t_order)
