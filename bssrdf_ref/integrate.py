@@ -8,6 +8,7 @@ the exponential tail are resolved) and, for directional models, on azimuthal pan
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -18,10 +19,18 @@ __all__ = ["gauss_panels", "radial_nodes", "plane_integral"]
 _BLOCK = 1 << 18  # model evaluations per call of a directional model in plane_integral
 
 
+@lru_cache(maxsize=64)
+def _legendre(order: int):
+    """Gauss-Legendre nodes and weights on [-1, 1] (read-only: shared between calls)."""
+    t, w = np.polynomial.legendre.leggauss(order)
+    t.flags.writeable = w.flags.writeable = False
+    return t, w
+
+
 def gauss_panels(edges, order: int):
     """Nodes and weights of ``order``-point Gauss-Legendre on each panel between consecutive
     ``edges`` (along the last axis; leading axes are kept, one set of panels each)."""
-    t, w = np.polynomial.legendre.leggauss(order)
+    t, w = _legendre(int(order))
     edges = np.asarray(edges, dtype=np.float64)
     a, b = edges[..., :-1, None], edges[..., 1:, None]
     half = 0.5 * (b - a)

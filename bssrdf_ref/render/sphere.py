@@ -28,8 +28,11 @@ the beam models, a peak a mean free path ℓ wide for the dipoles), so Gauss-Leg
 geometrically toward γ_i = γ_o from both sides, from 1e-5 ℓ/R to π (3 panels a decade, 8 points
 each), and in φ toward 0 from the peak's angular width |γ_i - γ_o| / sqrt(sin γ_i sin γ_o) (3 panels
 a decade, 8 points, from the width to π). Accuracy, by refinement (``refine=2`` doubles every order
-and panel count; tests/render/test_sphere.py): the default changes by < 2e-6 relative on the lit
-side (γ_o <= 100°) for the standard and directional dipoles and Burley's model at Rσt' = 2 and 8.
+and panel count; measured at Rσt' = 2 and 8, σs = 1, σa = 0.1; tests/render/test_sphere.py holds
+it): the radial models change by < 1e-7 relative at every γ_o; the directional dipole by < 1e-5 on
+the lit side and up to 7e-4 on the dark side (γ_o > 110°), where its E jumps along the curve
+μ0 = -n_o·ω12 = 0 (its front- and back-lit distance corrections) and Gauss-Legendre converges
+only slowly across the jump.
 
 Bin averages (:func:`lit_sphere_bin_average`): M averaged over annuli [ρ_a, ρ_b] of arc length
 ρ = Rγ, weighted by the sphere's area (dA ∝ sin γ dγ), as the tracer's radial tallies bin a sphere.
@@ -150,16 +153,18 @@ def _phi_nodes(gamma_i: float, gamma_o: float, refine: int):
 def _exitance_at(model, medium: Medium, sphere: Sphere, gamma_o: float, refine: int) -> float:
     """M(γ_o) by (2)."""
     scale = peak_length(medium) / sphere.radius
-    edges = _graded_edges(0.0, 0.5 * math.pi, gamma_o, _INNER * scale, _PER_DECADE * refine)
-    gi, wi = gauss_panels(edges, _ORDER * refine)
-    total = 0.0
-    for g, w in zip(gi, wi):
-        phi, wphi = _phi_nodes(g, gamma_o, refine)
-        xi, ni = _surface(sphere, g, 0.0)
-        xo, no = _surface(sphere, gamma_o, phi)
-        e = model.exitance_between(medium, xi, ni, _DOWN, xo, no)
-        total += w * math.sin(g) * math.cos(g) * 2.0 * float(np.dot(wphi, e))
-    return sphere.radius ** 2 * total
+    gi, wi = gauss_panels(_graded_edges(0.0, 0.5 * math.pi, gamma_o, _INNER * scale, _PER_DECADE * refine),
+                          _ORDER * refine)
+    xi, ni = _surface(sphere, gi, 0.0)
+    phi = [_phi_nodes(g, gamma_o, refine) for g in gi]
+    xo, no = _surface(sphere, gamma_o, np.concatenate([p for p, _ in phi]))
+    inner = np.empty(gi.size)
+    start = 0
+    for k, (p, w) in enumerate(phi):
+        sl = slice(start, start + p.size)
+        inner[k] = 2.0 * np.dot(w, model.exitance_between(medium, xi[k], ni[k], _DOWN, xo[sl], no[sl]))
+        start += p.size
+    return sphere.radius ** 2 * float(np.sum(wi * np.sin(gi) * np.cos(gi) * inner))
 
 
 def lit_sphere_exitance(model, medium: Medium, radius: float, gamma, refine: int = 1) -> np.ndarray:
@@ -193,8 +198,9 @@ def lit_sphere_exitance(model, medium: Medium, radius: float, gamma, refine: int
 
 def lit_sphere_bin_average(model, medium: Medium, radius: float, edges, refine: int = 1) -> np.ndarray:
     """The area-weighted average of M over each annulus [ρ_k, ρ_k+1] of arc length ρ = Rγ from P:
-    ∫ M sin γ dγ / ∫ sin γ dγ over the bin, Gauss-Legendre on sub-panels no wider than 2ℓ/R
-    (ℓ the mean free path; M varies on that scale at the terminator), 4 points each.
+    ∫ M sin γ dγ / ∫ sin γ dγ over the bin, Gauss-Legendre (4 points) on sub-panels no wider
+    than 4ℓ/R (ℓ the mean free path) and graded geometrically toward the terminator γ = π/2 from
+    0.04ℓ/R (the directional dipole's M falls by half within 0.2ℓ there).
 
     ``edges``: increasing arc lengths in [0, πR] (at least two). Returns one value per bin.
     Accuracy by refinement (``refine=2``): < 1e-6 relative on the tests' bins.
@@ -207,10 +213,12 @@ def lit_sphere_bin_average(model, medium: Medium, radius: float, edges, refine: 
         raise ValueError(f"edges must lie in [0, pi R] = [0, {sphere.arc_max:g}] (arc length from P); "
                          f"got [{e[0]:g}, {e[-1]:g}]")
     g = np.minimum(e / sphere.radius, math.pi)
-    step = 2.0 * peak_length(medium) / sphere.radius / refine
+    step = 4.0 * peak_length(medium) / sphere.radius / refine
     nodes, weights, owner = [], [], []
     for k, (a, b) in enumerate(zip(g[:-1], g[1:])):
-        x, w = gauss_panels(np.linspace(a, b, int(math.ceil((b - a) / step)) + 1), 4 * refine)
+        panels = np.union1d(np.linspace(a, b, int(math.ceil((b - a) / step)) + 1),
+                            _graded_edges(a, b, 0.5 * math.pi, 0.01 * step, 2 * refine))
+        x, w = gauss_panels(panels, 4 * refine)
         nodes.append(x)
         weights.append(w * np.sin(x))
         owner.append(np.full(x.size, k))
