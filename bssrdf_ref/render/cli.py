@@ -39,11 +39,19 @@ RENDER_EXAMPLE = """examples:
       --pixels 64 --samples 256 --frames 32 --output marble.png      # RGB: marble.png, .npy, .json
   bssrdf-ref render standard-dipole --sigma-s 1 --sigma-a 0.01 --light sky:4 --method quadrature --output sky.png
   bssrdf-ref render mc --material skin1 --channel r --light disk:1 --theta-i 45 --samples 200000 --output mc.png
+  bssrdf-ref render directional-dipole --material white-grapefruit-juice --channel r --sphere 12 \
+      --method quadrature --pixels 64 --output sphere.png          # the lit sphere, M(gamma) in sphere.json
 
 MODEL is a registered model ('bssrdf-ref models'); 'mc' is the photon tracer's image (the pencil
 beam's 2D map convolved with the disk; the collimated disk light only, not the sky). --samples is N
 samples of transmitted light per frame for the estimator (default 256) and photons per frame for mc
 (default 200000). --extent defaults to 2R.
+
+--sphere R renders the sphere of radius R (centred at (0, 0, -R)) lit by a distant collimated
+light travelling along -z (irradiance 1; no --light, --theta-i or --extent): the image is the side
+view from +x, P x P pixels over y in [-R, R], z in [-2R, 0], light from the top; row iz shows the
+exitance M at the polar angle gamma = arccos((z + R)/R) from the top pole, which the JSON sidecar
+lists as the profile M(gamma) (with its standard error for the estimator). 'mc' has no lit sphere yet.
 """
 
 _DEFAULTS = {"samples": 256, "frames": 16}
@@ -88,8 +96,12 @@ def add_render_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("model", metavar="MODEL|mc", help="a registered model name, or 'mc' for the photon tracer "
                    "(an image source another package adds)")
     add_medium_arguments(p)
-    p.add_argument("--light", required=True, metavar="disk:R|sky[:R]",
-                   help="collimated disk of radius R > 0, or a uniform sky over a disk (sky alone: R = extent)")
+    p.add_argument("--light", default=None, metavar="disk:R|sky[:R]",
+                   help="collimated disk of radius R > 0, or a uniform sky over a disk (sky alone: R = extent); "
+                        "required on the half-space, refused with --sphere")
+    p.add_argument("--sphere", type=float, default=None, metavar="R",
+                   help="the sphere of radius R > 0 lit by a distant light along -z instead of the half-space "
+                        "(a MODEL, by the estimator or --method quadrature)")
     p.add_argument("--theta-i", type=float, default=None, metavar="DEG",
                    help="incidence angle of the disk light in [0, 90) degrees (default 0)")
     p.add_argument("--extent", type=float, default=None, metavar="W", help="the frame is [-W, W]² (default 2R)")
@@ -132,6 +144,10 @@ def _plan(args) -> dict:
 
     source = (getattr(args, "render_sources", None) or {}).get(args.model.strip().lower())
     mc = source is not None
+    if args.sphere is not None:
+        return _sphere_plan(args, mc)
+    if args.light is None:
+        raise ValueError("--light is required on the half-space (disk:R or sky[:R]); --sphere R renders the lit sphere")
     if args.extent is not None and not args.extent > 0:
         raise ValueError(f"--extent W must be > 0 (the frame's half-width); got {args.extent:g}")
     light = parse_light(args.light, 0.0 if args.theta_i is None else args.theta_i, default_radius=args.extent)
@@ -154,6 +170,99 @@ def _plan(args) -> dict:
     return {"mc": mc, "source": source, "light": light, "frame": frame, "method": source.method if mc else method,
             "samples": _check_count("--samples N", samples, source.min_samples if mc else 1),
             "frames": _check_count("--frames K", frames, 1), "rejection_control": args.rejection_control != "off"}
+
+
+def _sphere_plan(args, mc: bool) -> dict:
+    """The options of the lit sphere (``--sphere R``), checked."""
+    from ..geometry import Sphere
+
+    r = args.sphere
+    if not (np.isfinite(r) and r > 0):
+        raise ValueError(f"--sphere R must be finite and > 0 (the radius in the medium's length unit); got {r:g}")
+    if mc:
+        raise ValueError(f"--sphere {r:g}: the tracer's lit sphere is not wired yet; {args.model!r} renders the "
+                         f"half-space (a MODEL renders the lit sphere)")
+    given = [o for o, v in (("--light", args.light), ("--theta-i", args.theta_i), ("--extent", args.extent))
+             if v is not None]
+    if given:
+        raise ValueError(f"{', '.join(given)} applies to the half-space's lit disk; the lit sphere (--sphere {r:g}) "
+                         f"is lit by a distant light along -z covering its whole disk")
+    method = args.method or "estimator"
+    if method == "quadrature" and any(v is not None for v in (args.samples, args.frames, args.rejection_control)):
+        raise ValueError("--samples, --frames and --rejection-control apply to --method estimator, not quadrature")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0; got {args.seed}")
+    return {"mc": False, "sphere": Sphere(float(r)), "method": method,
+            "pixels": _check_count("--pixels P", args.pixels, 1),
+            "samples": _check_count("--samples N", args.samples if args.samples is not None else
+                                    _DEFAULTS["samples"], 1),
+            "frames": _check_count("--frames K", args.frames if args.frames is not None else _DEFAULTS["frames"], 1),
+            "rejection_control": args.rejection_control != "off"}
+
+
+def _side_view(radius: float, pixels: int):
+    """The side view from +x: pixel centres' (y, z) over [-R, R] x [-2R, 0], the disk of the
+    sphere, and each row's polar angle γ = arccos((z + R)/R) from the top pole."""
+    c = -radius + (np.arange(pixels) + 0.5) * (2.0 * radius / pixels)
+    y, zc = np.meshgrid(c, c, indexing="xy")  # zc = z + R
+    return y * y + zc * zc <= radius * radius, np.arccos(np.clip(c / radius, -1.0, 1.0))
+
+
+def _sphere_one(model, medium, plan, seed) -> dict:
+    from .sphere import lit_sphere_estimate, lit_sphere_exitance
+
+    R = plan["sphere"].radius
+    inside, gamma = _side_view(R, plan["pixels"])
+    t0 = time.perf_counter()
+    if plan["method"] == "quadrature":
+        m, se, extra = lit_sphere_exitance(model, medium, R, gamma), None, {}
+    else:
+        r = lit_sphere_estimate(model, medium, R, gamma, plan["samples"], seed, plan["rejection_control"],
+                                plan["frames"])
+        m, se = r.image, r.stderr
+        extra = {"acceptance": r.acceptance, "pairs_per_frame": r.pairs, "model_calls": int(r.extra["calls"].sum())}
+    return {"image": np.where(inside, m[:, None], 0.0), "profile": m, "stderr": se, "gamma": gamma,
+            "seconds": time.perf_counter() - t0, "extra": extra}
+
+
+def _run_sphere(args, plan, png, npy, js) -> int:
+    """``render MODEL --sphere R``: the side view's PNG and .npy, and the profile M(γ) in the JSON."""
+    from ..models import get_model
+    from .image import auto_exposure, write_png
+
+    media = _media(args)
+    model = get_model(args.model)
+    runs = [_sphere_one(model, md, plan, args.seed) for _, md in media]
+    image = runs[0]["image"] if len(runs) == 1 else np.stack([r["image"] for r in runs], axis=-1)
+    exposure = auto_exposure(image)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    np.save(npy, image)
+    write_png(png, image, exposure)
+    R, gamma = plan["sphere"].radius, runs[0]["gamma"]
+    est = plan["method"] == "estimator"
+    doc = {
+        "command": "render", "model": model.name, "method": plan["method"], "geometry": plan["sphere"].to_dict(),
+        "light": {"kind": "distant", "direction": [0.0, 0.0, -1.0], "irradiance": 1.0},
+        "media": [md.as_dict() for _, md in media], "channels": [ch for ch, _ in media], "material": args.material,
+        "samples": plan["samples"] if est else None, "frames": plan["frames"] if est else None,
+        "rejection_control": plan["rejection_control"] if est else None, "seed": args.seed,
+        "image": {"file": npy.name, "shape": list(image.shape),
+                  "axes": "M[iz, iy] (, channel): the side view from +x, y = -R + (iy + 1/2) 2R/P, z likewise "
+                          "over [-2R, 0]; 0 off the sphere; the PNG shows +z up",
+                  "units": "exitance per unit area of the sphere per unit irradiance of the light"},
+        "profile": {"gamma_deg": np.degrees(gamma).tolist(), "arc_length": (R * gamma).tolist(),
+                    "M": [r["profile"].tolist() for r in runs],
+                    "stderr": [r["stderr"].tolist() for r in runs] if est and plan["frames"] > 1 else None,
+                    "note": "M at the polar angle gamma from the top pole (one value per image row)"},
+        "seconds": [r["seconds"] for r in runs], "runs": [r["extra"] for r in runs],
+        "png": {"file": png.name, "exposure": exposure, "tone_map": "Reinhard c/(1+c), sRGB; max luminance -> 4"},
+        "version": __version__,
+    }
+    js.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    top = ", ".join(f"{r['profile'][-1]:.5g}" for r in runs)
+    print(f"wrote {png}, {npy.name}, {js.name}: {'x'.join(map(str, image.shape))} side view of the lit sphere "
+          f"R = {R:g}, {sum(doc['seconds']):.2f} s; M next to the top pole {top}", file=sys.stdout)
+    return 0
 
 
 def _render_one(model, medium, plan, seed) -> dict:
@@ -193,6 +302,8 @@ def run_render(args) -> int:
 
     png, npy, js = _outputs(args.output)
     plan = _plan(args)
+    if "sphere" in plan:
+        return _run_sphere(args, plan, png, npy, js)
     media = _media(args)
     model = None if plan["mc"] else get_model(args.model)
     runs = [_render_one(model, md, plan, args.seed) for _, md in media]
