@@ -7,28 +7,34 @@ unit area of the sphere per unit irradiance, bin averages over annuli of 4° abo
 faces the light, r, g, b channels traced apart, for R = 10 and 40 mm). The models
 (:mod:`bssrdf_ref.render.sphere`):
 
-* **converged**: each model's bin averages on the reference's annuli (the quadrature,
-  :func:`~bssrdf_ref.render.sphere.lit_sphere_bin_average`), like with like;
-* **estimator**: the slides' Monte Carlo estimator (slides 19-21: entry points sampled by area over
-  the sphere, rejection control with e^(-σtr r)) at every pixel, :data:`SAMPLES` entry points a
-  frame and :data:`FRAMES` frames, as a renderer would run it
-  (:func:`~bssrdf_ref.render.sphere.lit_sphere_estimate`).
+* **through the slides' estimator** (slides 19-21: entry points uniform by area over the sphere,
+  each carrying 4πR² cos⁺θi; :data:`SAMPLES` entry points a frame shared by every pixel,
+  :data:`FRAMES` frames), as a renderer runs it, every pixel and channel
+  (:func:`~bssrdf_ref.render.sphere.lit_sphere_estimate`). Rejection control is off: with uniform
+  area sampling on the sphere it lowered the figure of merit (benchmarks/bench_lit_sphere.py);
+* **converged**: each model's M at the centres of the tracer's annuli by the quadrature over the
+  lit half (:func:`~bssrdf_ref.render.sphere.lit_sphere_exitance`, rule
+  :data:`~bssrdf_ref.render.sphere.COARSE`), green channel. The centre stands for the bin's
+  average: M changes over a 4° bin by a few percent at most, so the difference is second order,
+  below 0.3% (a bin of 2.8 mm against M's scale of about 12 mm at R = 40 mm).
 
 The images: the sphere seen by an orthographic camera :data:`ELEVATION` degrees above the plane
 perpendicular to the light, :data:`PIXELS`² pixels, so that the lit cap, the terminator and the
 dark side are in view. A pixel shows M at the polar angle γ of its visible point (by symmetry M
-depends on γ alone); the binned curves are interpolated linearly in γ in log M between bin centres.
-Channels are linear sRGB; every image of a radius shares the tracer's exposure (Reinhard, peak 4).
+depends on γ alone); the tracer's binned curve is interpolated linearly in γ in log M between bin
+centres. Channels are linear sRGB; every image of a radius has the tracer's exposure (Reinhard,
+peak 4).
 
 The numbers:
 
-* ``rmse``: the RMSE over the sphere's pixels of the tone-mapped sRGB values (0-1) against the
-  tracer's image, the technical report's kind of number (its bunny: 0.220 standard dipole, 0.236
-  better dipole, 0.076 directional dipole; its size, exposure and view are not published, so the
-  values are not comparable, only their order);
-* ``rel_l2``: the relative L2 error of the converged bin averages over the whole sphere's area,
-  all channels, sqrt(Σ A (M - M_ref)²) / sqrt(Σ A M_ref²), beside the tracer's own noise floor on
-  it, sqrt(Σ A se²) / sqrt(Σ A M_ref²).
+* ``rmse``: the RMSE over the sphere's pixels of the tone-mapped sRGB values (0-1) of the
+  estimator's image against the tracer's, the technical report's kind of number (its bunny: 0.220
+  standard dipole, 0.236 better dipole, 0.076 directional dipole; its size, exposure, view and
+  sample count are not published, so only the order compares); ``rmse_noise``, the same RMSE
+  between the estimate and the estimate plus one standard error: the part that more samples remove;
+* ``rel_l2_green``: the relative L2 error of the converged green curve over the whole sphere's
+  area, sqrt(Σ A (M - M_ref)²) / sqrt(Σ A M_ref²), beside the tracer's own noise on it,
+  sqrt(Σ A se²) / sqrt(Σ A M_ref²).
 
 Model results are cached in ``<out>/.cache/lit-sphere/<hash of the model sources>/``.
 """
@@ -64,8 +70,10 @@ PIXELS = 48
 #: the camera's elevation above the plane perpendicular to the light, degrees
 ELEVATION = 30.0
 #: entry points per frame and frames of the slides' estimator
-SAMPLES, FRAMES = 32, 4
-CSV_COLUMNS = ["model", "radius_mm", "status", "rmse_converged", "rmse_estimator", "rel_l2", "reference_noise_l2",
+SAMPLES, FRAMES = 64, 4
+#: the channel of the converged curves
+GREEN = 1
+CSV_COLUMNS = ["model", "radius_mm", "status", "rmse", "rmse_noise", "rel_l2_green", "reference_noise_l2_green",
                "estimator_seconds"]
 
 
@@ -127,27 +135,32 @@ def references(data_dir=None) -> dict:
 
 
 def _model_job(name: str, radius: float, ref: dict, gamma) -> dict:
-    """One model on one radius: the converged bin averages and the estimator's pixels, per channel."""
+    """One model on one radius: its converged green-channel curve on the tracer's annuli (the
+    quadrature at the bin centres, :data:`~bssrdf_ref.render.sphere.COARSE`) and the slides'
+    estimator's image (every pixel, every channel) with its standard error."""
     import time
 
     from bssrdf_ref.models import get_model
-    from bssrdf_ref.render.sphere import lit_sphere_bin_average, lit_sphere_estimate
+    from bssrdf_ref.render.sphere import COARSE, lit_sphere_estimate, lit_sphere_exitance
 
     model = get_model(name)
     if not getattr(model, "has_exitance_between", True):
         return {"status": "refused", "message": f"{name} has no evaluation between two points of a curved surface"}
     try:
-        bins, pix, t0 = [], [], time.perf_counter()
-        for medium in ref["media"]:
-            bins.append(lit_sphere_bin_average(model, medium, radius, ref["edges"]))
+        t0 = time.perf_counter()
+        centres = 0.5 * (ref["edges"][1:] + ref["edges"][:-1]) / radius
+        green = lit_sphere_exitance(model, ref["media"][GREEN], radius, centres, rule=COARSE)
         t_est = time.perf_counter()
         lit = ~np.isnan(gamma)
+        pix, err = [], []
         for k, medium in enumerate(ref["media"]):
-            img = np.zeros(gamma.shape)
-            run = lit_sphere_estimate(model, medium, radius, gamma[lit], SAMPLES, seed=k, frames=FRAMES)
-            img[lit] = run.image
+            img, se = np.zeros(gamma.shape), np.zeros(gamma.shape)
+            run = lit_sphere_estimate(model, medium, radius, gamma[lit], SAMPLES, seed=k, frames=FRAMES,
+                                      rejection=False)
+            img[lit], se[lit] = run.image, run.stderr
             pix.append(img)
-        return {"status": "ok", "bins": np.array(bins), "estimate": np.stack(pix, axis=-1),
+            err.append(se)
+        return {"status": "ok", "green": green, "estimate": np.stack(pix, axis=-1), "stderr": np.stack(err, axis=-1),
                 "seconds": time.perf_counter() - t0, "estimator_seconds": time.perf_counter() - t_est}
     except ValueError as exc:
         return {"status": "refused", "message": str(exc).splitlines()[0]}
@@ -199,72 +212,70 @@ def collect(models, data_dir=None, cache_dir: Path | None = None) -> dict:
         exposure = auto_exposure(img_ref)
         areas = _areas(ref["edges"], r)
         cell = {"reference": img_ref, "exposure": exposure, "edges": ref["edges"], "value": ref["value"],
-                "stderr": ref["stderr"], "noise_l2": relative_l2(ref["value"] + ref["stderr"], ref["value"], areas),
-                "models": {}}
+                "stderr": ref["stderr"], "models": {},
+                "noise_l2_green": relative_l2(ref["value"][GREEN] + ref["stderr"][GREEN], ref["value"][GREEN], areas)}
         for name in models:
             res = results[(name, r)]
             if res["status"] != "ok":
                 cell["models"][name] = {"status": res["status"], "message": res.get("message", "")}
                 continue
-            img = np.stack([image_from_bins(ref["edges"], v, r, gamma) for v in res["bins"]], axis=-1)
+            noise = image_rmse(res["estimate"] + res["stderr"], res["estimate"], exposure, mask)
             cell["models"][name] = {
-                "status": "ok", "bins": res["bins"], "image": img, "estimate": res["estimate"],
-                "rmse_converged": image_rmse(img, img_ref, exposure, mask),
-                "rmse_estimator": image_rmse(res["estimate"], img_ref, exposure, mask),
-                "rel_l2": relative_l2(res["bins"], ref["value"], areas),
+                "status": "ok", "green": res["green"], "estimate": res["estimate"],
+                "rmse": image_rmse(res["estimate"], img_ref, exposure, mask), "rmse_noise": noise,
+                "rel_l2_green": relative_l2(res["green"], ref["value"][GREEN], areas),
                 "estimator_seconds": res["estimator_seconds"]}
         cells[r] = cell
     return {"cells": cells, "models": list(models), "mask": mask, "gamma": gamma}
 
 
 # ---- figures -----------------------------------------------------------------------------------------
+def _radii(data: dict) -> list[float]:
+    return [r for r, c in data["cells"].items() if "missing" not in c]
+
+
 def _images_figure(data: dict, out_dir) -> Figure:
-    radii = [r for r, c in data["cells"].items() if "missing" not in c]
-    models = data["models"]
-    ncol = 1 + len(models)
-    fig, axes = plt.subplots(max(2 * len(radii), 1), ncol, figsize=(1.9 * ncol, 2.25 * max(2 * len(radii), 1) + 0.6),
-                             squeeze=False)
+    radii, models = _radii(data), data["models"]
+    ncol, nrow = 1 + len(models), max(len(radii), 1)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(1.9 * ncol, 2.3 * nrow + 0.7), squeeze=False)
     for ax in axes.ravel():
         ax.set_axis_off()
     for ri, r in enumerate(radii):
         c = data["cells"][r]
-        for row, kind in enumerate(("converged", "estimator")):
-            ax = axes[2 * ri + row, 0]
-            ax.imshow(tone_map(c["reference"], c["exposure"]), interpolation="nearest")
-            ax.set_title(f"path traced\nR = {r:g} mm", fontsize=8)
-            for j, name in enumerate(models):
-                ax = axes[2 * ri + row, 1 + j]
-                m = c["models"][name]
-                if m["status"] != "ok":
-                    ax.text(0.5, 0.5, "refused", ha="center", va="center", transform=ax.transAxes, color="0.5")
-                    continue
-                img = m["image"] if kind == "converged" else m["estimate"]
-                ax.imshow(tone_map(img, c["exposure"]), interpolation="nearest")
-                ax.set_title(f"{short_label(name)} ({kind})\nRMSE {m[f'rmse_{kind}']:.3f}", fontsize=8)
-    fig.suptitle(f"A sphere of white grapefruit juice under a distant light (from the top), seen {ELEVATION:g}° above "
-                 f"the plane across the light; RMSE of sRGB against the tracer (its exposure)", fontsize=9)
+        axes[ri, 0].imshow(tone_map(c["reference"], c["exposure"]), interpolation="nearest")
+        axes[ri, 0].set_title(f"path traced\nR = {r:g} mm", fontsize=8)
+        for j, name in enumerate(models):
+            ax, m = axes[ri, 1 + j], c["models"][name]
+            if m["status"] != "ok":
+                ax.text(0.5, 0.5, "refused", ha="center", va="center", transform=ax.transAxes, color="0.5")
+                continue
+            ax.imshow(tone_map(m["estimate"], c["exposure"]), interpolation="nearest")
+            ax.set_title(f"{short_label(name)}\nRMSE {m['rmse']:.3f} (noise {m['rmse_noise']:.3f})", fontsize=8)
+    fig.suptitle(f"A sphere of white grapefruit juice under a distant light from the top, seen {ELEVATION:g}° above "
+                 "the plane across the light: the tracer and each model through the slides' estimator", fontsize=9)
     name = FIGURES[0]
     files = save_figure(fig, out_dir, name)
-    caption = ("The tracer's image (left) and each model's, per radius: converged (the model's bin averages on the "
-               "tracer's annuli, the quadrature) and as the slides' estimator renders it (entry points sampled by area, "
-               f"rejection control with exp(-σtr r), {SAMPLES} entry points a frame, {FRAMES} frames). RMSE over the "
-               "sphere's pixels of the tone-mapped sRGB values, the form of the technical report's first figure.")
-    rows = {r: {n: {k: v for k, v in m.items() if k in ("status", "rmse_converged", "rmse_estimator", "rel_l2")}
+    caption = ("The tracer's image (left) and each model's as the slides' estimator renders it (entry points uniform "
+               f"by area over the sphere, {SAMPLES} a frame, {FRAMES} frames, shared by every pixel), in the tracer's "
+               "exposure. RMSE: over the sphere's pixels, of the tone-mapped sRGB values against the tracer's image "
+               "(the form of the technical report's first figure); noise: the same RMSE between the estimate and the "
+               "estimate plus one standard error, the part that more samples would remove. Rejection control is off "
+               "here: on the sphere it lowered the estimator's figure of merit (docs/lit-sphere.md).")
+    rows = {r: {n: {k: v for k, v in m.items() if k in ("status", "rmse", "rmse_noise", "rel_l2_green")}
                 for n, m in data["cells"][r]["models"].items()} for r in radii}
     return Figure(name, "Lit sphere: images and RMSE", files, caption, {"rows": rows}, _notes(data))
 
 
 def _profiles_figure(data: dict, out_dir) -> Figure:
-    radii = [r for r, c in data["cells"].items() if "missing" not in c]
+    radii = _radii(data)
     fig, axes = plt.subplots(2, max(len(radii), 1), figsize=(5.0 * max(len(radii), 1) + 2.2, 6.4), squeeze=False,
                              sharex=True, gridspec_kw={"height_ratios": [2.2, 1.0]})
     fig.subplots_adjust(left=0.08, right=0.8, hspace=0.08, wspace=0.22)
     handles = {}
-    g = CHANNELS.index("g")
     for ri, r in enumerate(radii):
         c = data["cells"][r]
         deg = np.degrees(0.5 * (c["edges"][1:] + c["edges"][:-1]) / r)
-        v, se = c["value"][g], c["stderr"][g]
+        v, se = c["value"][GREEN], c["stderr"][GREEN]
         top, bottom = axes[0, ri], axes[1, ri]
         handles["path traced (±1σ)"] = top.errorbar(deg, v, yerr=se, fmt="o", ms=3, color="k", zorder=5)
         bottom.fill_between(deg, 1 - se / v, 1 + se / v, color="0.8", step="mid")
@@ -273,29 +284,28 @@ def _profiles_figure(data: dict, out_dir) -> Figure:
             if m["status"] != "ok":
                 continue
             st = model_style(name, data["models"])
-            (h,) = top.plot(deg, m["bins"][g], color=st["color"], ls=st.get("ls", "-"), lw=1.3)
-            bottom.plot(deg, m["bins"][g] / v, color=st["color"], ls=st.get("ls", "-"), lw=1.3)
+            (h,) = top.plot(deg, m["green"], color=st["color"], ls=st.get("ls", "-"), lw=1.3)
+            bottom.plot(deg, m["green"] / v, color=st["color"], ls=st.get("ls", "-"), lw=1.3)
             handles[short_label(name)] = h
         top.set_yscale("log")
-        top.axvline(90.0, color="0.6", ls=":", lw=0.8)
-        bottom.axvline(90.0, color="0.6", ls=":", lw=0.8)
+        for ax in (top, bottom):
+            ax.axvline(90.0, color="0.6", ls=":", lw=0.8)
+            ax.grid(True, alpha=0.25)
         bottom.axhline(1.0, color="k", lw=0.6)
-        bottom.set_ylim(0.0, 2.0)
-        top.set_title(f"R = {r:g} mm (green: R σt' = {r * _reduced_sigma_t(r, g):.1f})", fontsize=9)
-        bottom.set_xlabel("γ, polar angle from the point facing the light (degrees; dotted: the terminator)",
-                          fontsize=8)
+        bottom.set_ylim(0.0, 2.5)
+        top.set_title(f"R = {r:g} mm (R σt' = {r * _reduced_sigma_t(r, GREEN):.1f})", fontsize=9)
+        bottom.set_xlabel("γ from the point facing the light (degrees; dotted: the terminator)", fontsize=8)
         if ri == 0:
             top.set_ylabel("exitance per unit irradiance", fontsize=8)
             bottom.set_ylabel("model / tracer", fontsize=8)
     fig.legend(list(handles.values()), list(handles), loc="center left", bbox_to_anchor=(0.81, 0.5), fontsize=8,
                frameon=False)
-    fig.suptitle("Lit sphere of white grapefruit juice, green channel: M(γ) bin averages over annuli of 4°",
-                 fontsize=10)
+    fig.suptitle("Lit sphere of white grapefruit juice, green channel: M(γ) over annuli of 4°", fontsize=10)
     name = FIGURES[1]
     files = save_figure(fig, out_dir, name)
     caption = ("The exitance per unit area of the sphere per unit irradiance against the polar angle from the point "
-               "facing the light, green channel: the tracer's bin averages (±1σ) and each model's on the same "
-               "annuli; below, model / tracer with the tracer's ±1σ band.")
+               "facing the light, green channel: the tracer's bin averages (±1σ) and each model's converged value at "
+               "the bin centres (the quadrature over the lit half); below, model / tracer with the tracer's ±1σ band.")
     return Figure(name, "Lit sphere: M(γ)", files, caption, {}, [])
 
 
@@ -310,49 +320,46 @@ def _notes(data: dict) -> list[str]:
 
 def table_rows(data: dict) -> list[dict]:
     rows = []
-    for r, c in data["cells"].items():
-        if "missing" in c:
-            continue
+    for r in _radii(data):
+        c = data["cells"][r]
         for name, m in c["models"].items():
             ok = m["status"] == "ok"
             rows.append({"model": name, "radius_mm": r, "status": m["status"],
-                         "rmse_converged": repr(m["rmse_converged"]) if ok else "",
-                         "rmse_estimator": repr(m["rmse_estimator"]) if ok else "",
-                         "rel_l2": repr(m["rel_l2"]) if ok else "", "reference_noise_l2": repr(c["noise_l2"]),
+                         "rmse": repr(m["rmse"]) if ok else "", "rmse_noise": repr(m["rmse_noise"]) if ok else "",
+                         "rel_l2_green": repr(m["rel_l2_green"]) if ok else "",
+                         "reference_noise_l2_green": repr(c["noise_l2_green"]),
                          "estimator_seconds": repr(m["estimator_seconds"]) if ok else ""})
     return rows
 
 
 def _html(data: dict) -> str:
-    radii = [r for r, c in data["cells"].items() if "missing" not in c]
-    head = "".join(f"<th>R = {r:g} mm: RMSE (converged / estimator), rel. L2</th>" for r in radii)
+    radii = _radii(data)
+    head = "".join(f"<th>R = {r:g} mm: RMSE (noise), relative L2 (green)</th>" for r in radii)
     body = []
     for name in data["models"]:
         cells = []
         for r in radii:
             m = data["cells"][r]["models"][name]
             cells.append("<td>refused</td>" if m["status"] != "ok" else
-                         f"<td>{m['rmse_converged']:.3f} / {m['rmse_estimator']:.3f}, {100 * m['rel_l2']:.1f}%</td>")
+                         f"<td>{m['rmse']:.3f} ({m['rmse_noise']:.3f}), {100 * m['rel_l2_green']:.1f}%</td>")
         body.append(f"<tr><td>{html.escape(short_label(name))}</td>{''.join(cells)}</tr>")
-    noise = ", ".join(f"R = {r:g} mm: {100 * data['cells'][r]['noise_l2']:.2f}%" for r in radii)
+    noise = ", ".join(f"R = {r:g} mm: {100 * data['cells'][r]['noise_l2_green']:.2f}%" for r in radii)
     return (f"<table><tr><th>model</th>{head}</tr>{''.join(body)}</table>"
             f"<p class='files'>The tracer's own noise on the relative L2 error: {html.escape(noise)}.</p>")
 
 
 def lead(data: dict) -> str:
-    """Which model is closest at each radius, from the data."""
+    """Which model is closest and farthest at each radius (relative L2, converged), from the data."""
     out = []
-    for r, c in data["cells"].items():
-        if "missing" in c:
-            continue
-        ok = {n: m for n, m in c["models"].items() if m["status"] == "ok"}
+    for r in _radii(data):
+        ok = {n: m for n, m in data["cells"][r]["models"].items() if m["status"] == "ok"}
         if not ok:
             continue
-        best = min(ok, key=lambda n: ok[n]["rmse_converged"])
-        worst = max(ok, key=lambda n: ok[n]["rmse_converged"])
-        out.append(f"R = {r:g} mm: closest {short_label(best)} (RMSE {ok[best]['rmse_converged']:.3f}, relative L2 "
-                   f"{100 * ok[best]['rel_l2']:.1f}%), farthest {short_label(worst)} "
-                   f"({ok[worst]['rmse_converged']:.3f}, {100 * ok[worst]['rel_l2']:.1f}%).")
+        best = min(ok, key=lambda n: ok[n]["rel_l2_green"])
+        worst = max(ok, key=lambda n: ok[n]["rel_l2_green"])
+        out.append(f"R = {r:g} mm: closest {short_label(best)} (relative L2 {100 * ok[best]['rel_l2_green']:.1f}%, "
+                   f"RMSE {ok[best]['rmse']:.3f}), farthest {short_label(worst)} "
+                   f"({100 * ok[worst]['rel_l2_green']:.1f}%, RMSE {ok[worst]['rmse']:.3f}).")
     return " ".join(out) or "No lit-sphere reference is stored (run python -m profiles.lit_spheres)."
 
 

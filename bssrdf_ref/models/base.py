@@ -207,6 +207,52 @@ class Model:
         self._warn_domain(medium, theta_i)
         return self._between(medium, xi, ni, wi, xo, no, theta_i)
 
+    def exitance_pairs(self, medium: Medium, xi, ni, wi, xo, no) -> np.ndarray:
+        """:meth:`exitance_between` for N pairs at once: the beam k (entry point ``xi[k]``, normal
+        ``ni[k]``, direction ``wi[k]``) seen at exit point ``xo[k]`` (normal ``no[k]``), arrays of
+        shape (N, 3) broadcast against each other; returns shape (N,). Validated once for all the
+        pairs; the domain warnings are those of the most oblique entry. The same numbers as N calls
+        of :meth:`exitance_between` (to round-off): by default one call of the model's own
+        evaluation per distinct entry; a model may evaluate all pairs at once (``_pairs``).
+        Quadratures over entry points (:mod:`bssrdf_ref.render.sphere`) use it: a call of
+        :meth:`exitance_between` costs 0.1-1 ms before its first exit point."""
+        self._check_medium(medium)
+        if not self.has_exitance_between:
+            raise ValueError(f"model {self.name} has no evaluation between two surface points: it is "
+                             f"evaluated on the {self._flat_kinds()} only")
+        arrays = [np.asarray(a, dtype=np.float64) for a in (xi, ni, wi, xo, no)]
+        try:
+            xi, ni, wi, xo, no = (np.ascontiguousarray(a) for a in np.broadcast_arrays(*arrays))
+        except ValueError:
+            raise ValueError("xi, ni, wi, xo and no must broadcast against each other") from None
+        if xi.ndim != 2 or xi.shape[1] != 3 or not all(np.all(np.isfinite(a)) for a in (xi, ni, wi, xo, no)):
+            raise ValueError(f"pairs must be finite arrays of shape (N, 3); got shape {xi.shape}")
+        for name, a in (("ni", ni), ("wi", wi), ("no", no)):
+            if np.any(np.abs(np.sum(a * a, axis=-1) - 1.0) > 1e-9):
+                raise ValueError(f"{name} must hold unit vectors")
+        cos_i = -np.sum(wi * ni, axis=-1)
+        if not np.all(cos_i > 0.0):
+            raise ValueError(f"wi must travel into the surface at xi: -wi·ni in (0, 1]; got {float(cos_i.min()):g}")
+        theta = np.degrees(np.arccos(np.minimum(cos_i, 1.0)))
+        if theta.size:
+            self._warn_domain(medium, check_theta_i(float(theta.max())))
+        return self._pairs(medium, xi, ni, wi, xo, no, theta)
+
+    def _pairs(self, medium, xi, ni, wi, xo, no, theta) -> np.ndarray:
+        """:meth:`exitance_pairs` validated: one :meth:`_between` per distinct entry (xi, ni, wi)."""
+        out = np.empty(xi.shape[0])
+        if not out.size:
+            return out
+        _, first, inv = np.unique(np.concatenate([xi, ni, wi], axis=1), axis=0, return_index=True,
+                                  return_inverse=True)
+        inv = inv.ravel()
+        order = np.argsort(inv, kind="stable")
+        bounds = np.searchsorted(inv[order], np.arange(first.size + 1))
+        for g, k in enumerate(first):
+            idx = order[bounds[g]:bounds[g + 1]]
+            out[idx] = self._between(medium, xi[k], ni[k], wi[k], xo[idx], no[idx], float(theta[k]))
+        return out
+
     @property
     def has_exitance_between(self) -> bool:
         """True when the model is evaluated between two surface points (:meth:`exitance_between`),

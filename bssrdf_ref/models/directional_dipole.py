@@ -99,8 +99,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..fresnel import (boundary_coefficients, entry_transmittance, fresnel_moment, refracted_direction,
-                       refracted_vector)
+from ..fresnel import (boundary_coefficients, entry_transmittance, fresnel_moment, fresnel_transmittance,
+                       refracted_direction, refracted_vector)
 from ..medium import Medium
 from .base import Model
 
@@ -324,6 +324,23 @@ class DirectionalDipole(Model):
                        flat_o, flat_n, c_phi, c_e, A, D, sigma_tr, sigma_t, d_e, real, virt)
         d = real - virt
         return np.where(d > 0.0, scale * d, 0.0).reshape(xo.shape[:-1])
+
+    def _pairs(self, medium, xi, ni, wi, xo, no, theta):
+        """:meth:`_exitance_between` for every pair at once (each its own T12, ω12 by Snell's law
+        in vector form, and n_i*), in one call of the same kernel."""
+        n = xi.shape[0]
+        if medium.albedo_reduced <= 0.0 or n == 0:
+            return np.zeros(n)
+        cos_i = np.minimum(-np.sum(wi * ni, axis=-1), 1.0)
+        t12 = fresnel_transmittance(cos_i, medium.eta)
+        tangent = (wi + cos_i[:, None] * ni) / medium.eta
+        cos_t = np.sqrt(np.maximum(1.0 - np.sum(tangent * tangent, axis=-1), 0.0))
+        w12 = np.ascontiguousarray(tangent - cos_t[:, None] * ni)
+        c_phi, c_e, A, D, sigma_tr, sigma_t, d_e, norm = _constants(medium)
+        real, virt = np.empty(n), np.empty(n)
+        _general_terms(xi, ni, w12, xo, no, c_phi, c_e, A, D, sigma_tr, sigma_t, d_e, real, virt)
+        d = real - virt
+        return np.where(d > 0.0, t12 * exit_integral(medium.eta) * norm * d, 0.0)
 
     def _args(self, medium, theta_i):
         w = refracted_direction(theta_i, medium.eta)

@@ -68,6 +68,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -79,12 +80,33 @@ from .draws import hash_uniform
 from .estimator import Render
 from .quadrature import peak_length
 
-__all__ = ["lit_sphere_exitance", "lit_sphere_bin_average", "lit_sphere_estimate", "select_sphere_pairs"]
+__all__ = ["lit_sphere_exitance", "lit_sphere_bin_average", "lit_sphere_estimate", "select_sphere_pairs", "Rule", "FINE",
+           "COARSE"]
 
 _DOWN = np.array([0.0, 0.0, -1.0])  # the light's direction of travel
-_ORDER = 8  # Gauss-Legendre points per panel, in γ_i and in φ
-_PER_DECADE = 3  # geometric panels per decade, in γ_i and in φ
-_INNER = 1e-5  # the innermost γ_i panel edge, in units of ℓ/R
+
+
+@dataclass(frozen=True)
+class Rule:
+    """The resolution of the quadrature (2): Gauss-Legendre points per panel and geometric panels
+    per decade (in γ_i and in φ), and the innermost γ_i panel edge in units of ℓ/R."""
+
+    order: int = 8
+    per_decade: int = 3
+    inner: float = 1e-5
+
+    def refined(self, k: int) -> "Rule":
+        """Every order and panel count times ``k`` (the convergence check ``refine``)."""
+        return Rule(self.order * k, self.per_decade * k, self.inner)
+
+
+#: the default rule (the accuracy of the module docstring)
+FINE = Rule()
+#: a quarter to a third of FINE's cost; against FINE refined twice, on white grapefruit juice at
+#: R = 10 and 40 mm (Rσt' 1.8 and 7.2, green) for the standard and directional dipoles, photon beam
+#: diffusion and Burley's model at 8 polar angles: < 6e-6 relative on the lit side (γ_o < 86°) and
+#: < 7e-4 beyond the terminator
+COARSE = Rule(6, 2, 1e-3)
 _BLOCK_PAIRS = 1 << 20  # kept-pair buffer of the estimator
 
 
@@ -139,35 +161,54 @@ def _graded_edges(lo: float, hi: float, centre: float, inner: float, per_decade:
     return np.unique(e[(e >= lo) & (e <= hi)])
 
 
-def _phi_nodes(gamma_i: float, gamma_o: float, refine: int):
+def _phi_nodes(gamma_i: float, gamma_o: float, rule: Rule):
     """Nodes and weights on [0, π] graded toward φ = 0 from the angular width of E's peak."""
     s = math.sin(gamma_i) * math.sin(gamma_o)
     width = abs(gamma_i - gamma_o) / math.sqrt(s) if s > 0.0 else math.pi
     if width < 0.5 * math.pi:
-        edges = _graded_edges(0.0, math.pi, 0.0, width, _PER_DECADE * refine)
+        edges = _graded_edges(0.0, math.pi, 0.0, width, rule.per_decade)
     else:  # E hardly depends on φ (x_o or x_i near a pole)
         edges = np.array([0.0, 0.5 * math.pi, math.pi])
-    return gauss_panels(edges, _ORDER * refine)
+    return gauss_panels(edges, rule.order)
 
 
-def _exitance_at(model, medium: Medium, sphere: Sphere, gamma_o: float, refine: int) -> float:
-    """M(γ_o) by (2)."""
+def _pairs_at(medium: Medium, sphere: Sphere, gamma_o: float, rule: Rule):
+    """The entry and exit points, normals and weights of (2) at γ_o: M(γ_o) = Σ weight · E(pair)."""
     scale = peak_length(medium) / sphere.radius
-    gi, wi = gauss_panels(_graded_edges(0.0, 0.5 * math.pi, gamma_o, _INNER * scale, _PER_DECADE * refine),
-                          _ORDER * refine)
+    gi, wi = gauss_panels(_graded_edges(0.0, 0.5 * math.pi, gamma_o, rule.inner * scale, rule.per_decade),
+                          rule.order)
     xi, ni = _surface(sphere, gi, 0.0)
-    phi = [_phi_nodes(g, gamma_o, refine) for g in gi]
+    phi = [_phi_nodes(g, gamma_o, rule) for g in gi]
+    counts = [p.size for p, _ in phi]
     xo, no = _surface(sphere, gamma_o, np.concatenate([p for p, _ in phi]))
-    inner = np.empty(gi.size)
+    ring = 2.0 * sphere.radius ** 2 * wi * np.sin(gi) * np.cos(gi)
+    weight = np.concatenate([ring[k] * w for k, (_, w) in enumerate(phi)])
+    return np.repeat(xi, counts, axis=0), np.repeat(ni, counts, axis=0), xo, no, weight
+
+
+def _exitance_many(model, medium: Medium, sphere: Sphere, gammas, rule: Rule) -> np.ndarray:
+    """M at each of ``gammas`` by (2), the pairs of several exit points in one
+    :meth:`~bssrdf_ref.models.base.Model.exitance_pairs` call (a call per ring and exit point
+    costs 0.1-1 ms before its first evaluation)."""
+    out = np.empty(len(gammas))
     start = 0
-    for k, (p, w) in enumerate(phi):
-        sl = slice(start, start + p.size)
-        inner[k] = 2.0 * np.dot(w, model.exitance_between(medium, xi[k], ni[k], _DOWN, xo[sl], no[sl]))
-        start += p.size
-    return sphere.radius ** 2 * float(np.sum(wi * np.sin(gi) * np.cos(gi) * inner))
+    while start < len(gammas):
+        parts, owners, n = [], [], 0
+        stop = start
+        while stop < len(gammas) and n < _BLOCK_PAIRS:
+            parts.append(_pairs_at(medium, sphere, float(gammas[stop]), rule))
+            owners.append(np.full(parts[-1][4].size, stop - start))
+            n += parts[-1][4].size
+            stop += 1
+        xi, ni, xo, no, w = (np.concatenate([p[j] for p in parts]) for j in range(5))
+        e = model.exitance_pairs(medium, xi, ni, _DOWN, xo, no)
+        out[start:stop] = np.bincount(np.concatenate(owners), weights=w * e, minlength=stop - start)
+        start = stop
+    return out
 
 
-def lit_sphere_exitance(model, medium: Medium, radius: float, gamma, refine: int = 1) -> np.ndarray:
+def lit_sphere_exitance(model, medium: Medium, radius: float, gamma, refine: int = 1,
+                        rule: Rule = FINE) -> np.ndarray:
     """M(γ_o) of the lit sphere (module docstring, eq. 1) by the quadrature (2).
 
     Parameters
@@ -180,6 +221,8 @@ def lit_sphere_exitance(model, medium: Medium, radius: float, gamma, refine: int
         Polar angles γ_o of the exit points from P, radians in [0, π].
     refine : int
         Multiplies every order and panel count (a convergence check).
+    rule : Rule
+        The resolution: :data:`FINE` (default) or :data:`COARSE` (its accuracy beside it).
 
     Returns
     -------
@@ -192,7 +235,7 @@ def lit_sphere_exitance(model, medium: Medium, radius: float, gamma, refine: int
         raise ValueError(f"refine must be an integer >= 1; got {refine!r}")
     uniq, inv = np.unique(g.ravel(), return_inverse=True)
     with _OnceWarnings():
-        vals = np.array([_exitance_at(model, medium, sphere, float(t), int(refine)) for t in uniq])
+        vals = _exitance_many(model, medium, sphere, uniq, rule.refined(int(refine)))
     return vals[inv.ravel()].reshape(g.shape)
 
 
@@ -253,7 +296,8 @@ def select_sphere_pairs(xo, xi, ids, sigma_tr, rejection, key, o_out, s_out, inv
 
 
 def _frame(model, medium, sphere, xo, no, samples, rejection, ss):
-    """One frame of (3): the estimate at every exit point, the kept pairs, the model calls."""
+    """One frame of (3): the estimate at every exit point, the kept pairs, the model calls (one
+    :meth:`~bssrdf_ref.models.base.Model.exitance_pairs` call per block of kept pairs)."""
     rng = np.random.default_rng(ss)
     key = ss.generate_state(1, np.uint64)[0]
     u = rng.random((2, samples))

@@ -255,3 +255,38 @@ def test_bad_exit_is_a_value_error():
         DD.exitance_between(m, *entry, [1.0, 0.0], [0.0, 0.0, 1.0])
     with pytest.raises(ValueError, match="within the arc length"):
         DD.exitance(m, 7.0, 0.0, 0.0, Sphere(2.0))
+
+
+def _random_pairs(n: int, seed: int):
+    """Entry and exit points on a sphere of radius 3, each entry with its own oblique beam."""
+    rng = np.random.default_rng(seed)
+    sphere = Sphere(3.0)
+    u, v = rng.uniform(-4.0, 4.0, (2, n)), rng.uniform(-6.0, 6.0, (2, n))
+    xi, ni = sphere.point(*u), sphere.normal(*u)
+    w = rng.normal(size=(n, 3))
+    w /= np.linalg.norm(w, axis=1)[:, None]
+    w = np.where((np.sum(w * ni, axis=1) < -0.05)[:, None], w, -ni)  # into the surface, else along -n
+    return xi, ni, w, sphere.point(*v), sphere.normal(*v)
+
+
+@pytest.mark.parametrize("name", [n for n in builtin_model_names() if get_model(n).has_exitance_between])
+def test_pairs_are_the_calls_one_by_one(name):
+    """exitance_pairs over N pairs, each its own entry, is N calls of exitance_between (to 1e-12)."""
+    model, m = get_model(name), Medium(1.0, 0.05, g=0.2, eta=1.3)
+    xi, ni, wi, xo, no = _random_pairs(60, 3)
+    got = model.exitance_pairs(m, xi, ni, wi, xo, no)
+    want = np.array([model.exitance_between(m, xi[k], ni[k], wi[k], xo[k], no[k]) for k in range(len(xi))])
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=0.0)
+    shared = model.exitance_pairs(m, xi[0], ni[0], wi[0], xo, no)  # one entry broadcast over the exits
+    np.testing.assert_allclose(shared, model.exitance_between(m, xi[0], ni[0], wi[0], xo, no), rtol=1e-12, atol=0.0)
+
+
+def test_pairs_refuse_bad_input():
+    xi, ni, wi, xo, no = _random_pairs(4, 5)
+    m = Medium(1.0, 0.05)
+    with pytest.raises(ValueError, match="wi must travel into the surface"):
+        DD.exitance_pairs(m, xi, ni, ni, xo, no)
+    with pytest.raises(ValueError, match="no must hold unit vectors"):
+        DD.exitance_pairs(m, xi, ni, wi, xo, 2.0 * no)
+    with pytest.raises(ValueError, match="broadcast"):
+        DD.exitance_pairs(m, xi, ni, wi, xo[:3], no[:3])

@@ -54,25 +54,27 @@ def data():
 
 
 def test_the_family_holds_the_models_on_the_tracers_annuli(data):
-    """Every stored radius is drawn; a model's relative L2 error is its bin averages on the tracer's
-    annuli against the stored reference (recomputed here from the two public functions)."""
+    """Every stored radius is drawn; a model's relative L2 error is its converged green curve at the
+    tracer's bin centres against the stored reference (recomputed here from the public functions),
+    and the estimator's image RMSE lies above its own noise part."""
     from bssrdf_ref.models import get_model
-    from bssrdf_ref.render.sphere import lit_sphere_bin_average
+    from bssrdf_ref.render.sphere import COARSE, lit_sphere_exitance
 
     refs = ls.references()
     assert set(data["cells"]) == set(refs) and all(not isinstance(r, str) for r in refs.values())
     r = min(refs)
     ref = refs[r]
-    model = get_model("standard-dipole")
-    bins = np.array([lit_sphere_bin_average(model, m, r, ref["edges"]) for m in ref["media"]])
-    g = ref["edges"] / r
+    e = ref["edges"]
+    green = lit_sphere_exitance(get_model("standard-dipole"), ref["media"][1], r, 0.5 * (e[1:] + e[:-1]) / r,
+                                rule=COARSE)
+    g = e / r
     areas = 2 * math.pi * r * r * (np.cos(g[:-1]) - np.cos(g[1:]))
-    want = math.sqrt(np.sum(areas * (bins - ref["value"]) ** 2) / np.sum(areas * ref["value"] ** 2))
+    want = math.sqrt(np.sum(areas * (green - ref["value"][1]) ** 2) / np.sum(areas * ref["value"][1] ** 2))
     got = data["cells"][r]["models"]["standard-dipole"]
     assert got["status"] == "ok"
-    assert math.isclose(got["rel_l2"], want, rel_tol=1e-9)
-    assert 0.0 <= got["rmse_converged"] < 1.0 and 0.0 <= got["rmse_estimator"] < 1.0
-    assert data["cells"][r]["noise_l2"] < 0.05
+    assert math.isclose(got["rel_l2_green"], want, rel_tol=1e-9)
+    assert 0.0 < got["rmse_noise"] < got["rmse"] < 1.0
+    assert data["cells"][r]["noise_l2_green"] < 0.01
 
 
 def test_the_family_writes_its_figures(data, tmp_path, monkeypatch):
