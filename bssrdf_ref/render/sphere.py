@@ -200,10 +200,12 @@ def lit_sphere_bin_average(model, medium: Medium, radius: float, edges, refine: 
     """The area-weighted average of M over each annulus [ρ_k, ρ_k+1] of arc length ρ = Rγ from P:
     ∫ M sin γ dγ / ∫ sin γ dγ over the bin, Gauss-Legendre (4 points) on sub-panels no wider
     than 4ℓ/R (ℓ the mean free path) and graded geometrically toward the terminator γ = π/2 from
-    0.04ℓ/R (the directional dipole's M falls by half within 0.2ℓ there).
+    0.08ℓ/R, one panel a decade (the directional dipole's M falls by half within 0.2ℓ there).
 
     ``edges``: increasing arc lengths in [0, πR] (at least two). Returns one value per bin.
-    Accuracy by refinement (``refine=2``): < 1e-6 relative on the tests' bins.
+    Accuracy by refinement (``refine=2``; σs = 1, σa = 0.1, Rσt' = 2.2, bins 0-2-4-πR): the
+    standard dipole changes by < 1e-5 relative, the directional dipole by < 1e-4 (its dark side, see
+    the module docstring).
     """
     sphere = _check(model, medium, radius)
     e = np.asarray(edges, dtype=np.float64)
@@ -217,7 +219,7 @@ def lit_sphere_bin_average(model, medium: Medium, radius: float, edges, refine: 
     nodes, weights, owner = [], [], []
     for k, (a, b) in enumerate(zip(g[:-1], g[1:])):
         panels = np.union1d(np.linspace(a, b, int(math.ceil((b - a) / step)) + 1),
-                            _graded_edges(a, b, 0.5 * math.pi, 0.01 * step, 2 * refine))
+                            _graded_edges(a, b, 0.5 * math.pi, 0.02 * step, refine))
         x, w = gauss_panels(panels, 4 * refine)
         nodes.append(x)
         weights.append(w * np.sin(x))
