@@ -77,15 +77,18 @@ def test_bin_averages_refine(name, tol):
 @pytest.mark.parametrize("name", ["standard-dipole", pytest.param("directional-dipole", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("rc", [True, False], ids=["rc-on", "rc-off"])
 def test_estimator_is_unbiased_against_the_quadrature(name, rc):
-    """The mean of 40 independent frames of 400 entry points equals the quadrature at four γ_o
-    within its standard error: |z| < 4.5 (39 degrees of freedom: P(|t| > 4.5) = 6e-5 per z, 1e-3
-    for the 16 z's of this test's four cases; the seeds are fixed)."""
+    """The mean of 40 independent frames of 800 entry points equals the quadrature at four γ_o,
+    and in the sum over them, within its standard error: |z| < 4.5 (39 degrees of freedom:
+    P(|t| > 4.5) = 6e-5 per z, 1.2e-3 for the 20 z's of this test's four cases; the seeds are
+    fixed). Power: the sum's standard error is < 2.5%, so a 10% bias fails it (z > 4)."""
     model = get_model(name)
     ref = lit_sphere_exitance(model, M, 4.0, GAMMAS)
-    run = lit_sphere_estimate(model, M, 4.0, GAMMAS, samples=400, seed=3, rejection=rc, frames=40)
+    run = lit_sphere_estimate(model, M, 4.0, GAMMAS, samples=800, seed=3, rejection=rc, frames=40)
     z = (run.image - ref) / run.stderr
-    assert np.all(np.abs(z) < Z_MAX), z
-    assert np.all(run.stderr < 0.1 * ref)  # the test has power: 10% resolves the breaks tried
+    se_sum = run.frame_sums.std(ddof=1) / math.sqrt(run.frames)
+    z_sum = (run.frame_sums.mean() - ref.sum()) / se_sum
+    assert np.all(np.abs(z) < Z_MAX) and abs(z_sum) < Z_MAX, (z, z_sum)
+    assert se_sum < 0.025 * ref.sum(), se_sum / ref.sum()
 
 
 def test_estimator_is_deterministic_and_rejection_control_keeps_fewer_pairs():
