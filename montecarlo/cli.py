@@ -29,7 +29,7 @@ from bssrdf_ref.cli import (EXIT_INTERRUPTED, add_geometry_arguments, add_medium
 from bssrdf_ref.cli import parse_range as parse_points
 from bssrdf_ref.render.cli import RenderSource, add_render_source
 
-__all__ = ["add_commands", "render_mc", "add_trace_parser", "add_trace_arguments", "run_trace", "check_serves",
+__all__ = ["add_commands", "render_mc", "render_mc_sphere", "add_trace_parser", "add_trace_arguments", "run_trace", "check_serves",
            "add_profile_mc_options", "run_profile_mc", "load_run", "bins_provenance", "bins_comment",
            "check_run_options", "check_floor", "parse_range", "allow_negative_ranges", "technique_line",
            "angles_from_args", "angles_provenance"]
@@ -52,7 +52,7 @@ def add_commands(subparsers) -> None:
                        "position", add_profile_mc_options,
                        run_profile_mc)
     add_render_source(subparsers, "mc", RenderSource(render_mc, method="tracer", samples=200_000, frames=1,
-                                                     min_samples=32, lights=("disk",)))
+                                                     min_samples=32, lights=("disk",), sphere_run=render_mc_sphere))
 
 
 def render_mc(medium, light, frame, samples: int, frames: int, seed: int) -> dict:
@@ -64,6 +64,38 @@ def render_mc(medium, light, frame, samples: int, frames: int, seed: int) -> dic
     return {"image": d.image, "seconds": d.seconds, "expected_power": d.total * light.power,
             "extra": {"tracer_total": [d.total, d.total_stderr], "photons_per_frame": d.photons,
                       "oversample": d.oversample, "frame_seeds": d.seeds}}
+
+
+#: annuli of the lit sphere's tally, over the whole sphere (4° each, as profiles.lit_spheres)
+LIT_SPHERE_BINS = 45
+
+
+def render_mc_sphere(medium, radius: float, gamma, photons: int, seed: int) -> dict:
+    """``bssrdf-ref render mc --sphere R``: the lit sphere traced (:class:`bssrdf_ref.geometry.Sphere`
+    with the distant light, ``photons`` photons, annuli over the whole sphere), its bin averages of
+    M per unit irradiance (the tally x πR²) read at the polar angles ``gamma``, and their standard
+    errors read the same way."""
+    import math
+    import time
+
+    from bssrdf_ref.geometry import Sphere
+    from bssrdf_ref.render.sphere import binned_curve_at
+
+    from . import Radial, TallySpec, simulate
+
+    sphere = Sphere(radius, light="distant")
+    t0 = time.perf_counter()
+    res = simulate(medium, 0.0, photons, seed, tallies=TallySpec(radial=Radial((0.0, sphere.arc_max, LIT_SPHERE_BINS))),
+                   geometry=sphere, progress=True)
+    v, se = (np.asarray(a) * math.pi * radius ** 2 for a in res.value("radial"))
+    edges = res.tallies.radial.r.edges
+    rel = np.where(v > 0, se / np.where(v > 0, v, 1.0), 0.0)  # the relative error, linear between bin centres
+    profile = binned_curve_at(edges, v, radius, gamma)
+    rel_at = np.interp(np.nan_to_num(np.asarray(gamma, dtype=np.float64)), 0.5 * (edges[1:] + edges[:-1]) / radius, rel)
+    return {"profile": profile, "stderr": profile * rel_at,
+            "seconds": time.perf_counter() - t0,
+            "extra": {"photons": res.photons, "bins": LIT_SPHERE_BINS, "energy": {k: list(x) for k, x in
+                                                                                   res.energy().items()}}}
 
 
 def parse_range(text: str, name: str = "--x") -> tuple[float, float, int]:

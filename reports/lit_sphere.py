@@ -91,14 +91,10 @@ def view_gamma(pixels: int = PIXELS, elevation: float = ELEVATION) -> np.ndarray
 
 
 def image_from_bins(edges, values, radius: float, gamma) -> np.ndarray:
-    """The binned M(γ) (bin averages over annuli of arc length ``edges``) at the pixels' γ: linear
-    in γ in log M between bin centres, constant beyond the outer centres; 0 where a value is 0."""
-    centres = 0.5 * (edges[1:] + edges[:-1]) / radius
-    v = np.asarray(values, dtype=np.float64)
-    logv = np.log(np.where(v > 0, v, np.nan))
-    ok = np.isfinite(logv)
-    out = np.exp(np.interp(np.nan_to_num(gamma, nan=0.0), centres[ok], logv[ok]))
-    return np.where(np.isnan(gamma), 0.0, out)
+    """The binned M(γ) at the pixels' γ (:func:`bssrdf_ref.render.sphere.binned_curve_at`)."""
+    from bssrdf_ref.render.sphere import binned_curve_at
+
+    return binned_curve_at(edges, values, radius, gamma)
 
 
 def image_rmse(img, ref, exposure: float, mask) -> float:

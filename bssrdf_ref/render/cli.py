@@ -41,6 +41,7 @@ RENDER_EXAMPLE = """examples:
   bssrdf-ref render mc --material skin1 --channel r --light disk:1 --theta-i 45 --samples 200000 --output mc.png
   bssrdf-ref render directional-dipole --material white-grapefruit-juice --channel r --sphere 12 \
       --method quadrature --pixels 64 --output sphere.png          # the lit sphere, M(gamma) in sphere.json
+  bssrdf-ref render mc --material white-grapefruit-juice --sphere 12 --samples 2000000 --output mc-sphere.png
 
 MODEL is a registered model ('bssrdf-ref models'); 'mc' is the photon tracer's image (the pencil
 beam's 2D map convolved with the disk; the collimated disk light only, not the sky). --samples is N
@@ -51,7 +52,9 @@ samples of transmitted light per frame for the estimator (default 256) and photo
 light travelling along -z (irradiance 1; no --light, --theta-i or --extent): the image is the side
 view from +x, P x P pixels over y in [-R, R], z in [-2R, 0], light from the top; row iz shows the
 exitance M at the polar angle gamma = arccos((z + R)/R) from the top pole, which the JSON sidecar
-lists as the profile M(gamma) (with its standard error for the estimator). 'mc' has no lit sphere yet.
+lists as the profile M(gamma) (with its standard error for the estimator and mc). 'mc --sphere R'
+traces the lit sphere itself (--samples x --frames photons, annuli of 4 degrees, read at each row's
+gamma linearly in log M).
 """
 
 _DEFAULTS = {"samples": 256, "frames": 16}
@@ -64,7 +67,9 @@ class RenderSource:
     """An image source other than a model (``render NAME``): ``run(medium, light, frame, samples,
     frames, seed)`` returns {"image", "seconds", "expected_power", "extra"}; ``method`` is what
     the sidecar records; ``samples``, ``frames`` its defaults, ``min_samples`` the least
-    ``--samples`` it takes and ``lights`` the kinds of ``--light`` it renders."""
+    ``--samples`` it takes and ``lights`` the kinds of ``--light`` it renders. ``sphere_run(medium,
+    radius, gamma, photons, seed)``, when given, renders the lit sphere (``--sphere R``): it returns
+    {"profile": M at the polar angles ``gamma``, "stderr", "seconds", "extra"}."""
 
     run: object
     method: str
@@ -72,6 +77,7 @@ class RenderSource:
     frames: int
     min_samples: int = 1
     lights: tuple = ("disk", "sky")
+    sphere_run: object = None
 
 
 def add_render_source(subparsers, name: str, source: RenderSource) -> None:
@@ -145,7 +151,7 @@ def _plan(args) -> dict:
     source = (getattr(args, "render_sources", None) or {}).get(args.model.strip().lower())
     mc = source is not None
     if args.sphere is not None:
-        return _sphere_plan(args, mc)
+        return _sphere_plan(args, source)
     if args.light is None:
         raise ValueError("--light is required on the half-space (disk:R or sky[:R]); --sphere R renders the lit sphere")
     if args.extent is not None and not args.extent > 0:
@@ -172,16 +178,20 @@ def _plan(args) -> dict:
             "frames": _check_count("--frames K", frames, 1), "rejection_control": args.rejection_control != "off"}
 
 
-def _sphere_plan(args, mc: bool) -> dict:
-    """The options of the lit sphere (``--sphere R``), checked."""
+def _sphere_plan(args, source) -> dict:
+    """The options of the lit sphere (``--sphere R``), checked (``source``: the render source of
+    ``render NAME``, None for a model)."""
     from ..geometry import Sphere
 
     r = args.sphere
     if not (np.isfinite(r) and r > 0):
         raise ValueError(f"--sphere R must be finite and > 0 (the radius in the medium's length unit); got {r:g}")
-    if mc:
-        raise ValueError(f"--sphere {r:g}: the tracer's lit sphere is not wired yet; {args.model!r} renders the "
-                         f"half-space (a MODEL renders the lit sphere)")
+    if source is not None:
+        if source.sphere_run is None:
+            raise ValueError(f"--sphere {r:g}: {args.model!r} renders the half-space only (a MODEL renders the lit "
+                             f"sphere)")
+        if args.method is not None or args.rejection_control is not None:
+            raise ValueError(f"--method and --rejection-control apply to a MODEL; {args.model!r} traces photons")
     given = [o for o, v in (("--light", args.light), ("--theta-i", args.theta_i), ("--extent", args.extent))
              if v is not None]
     if given:
@@ -192,11 +202,13 @@ def _sphere_plan(args, mc: bool) -> dict:
         raise ValueError("--samples, --frames and --rejection-control apply to --method estimator, not quadrature")
     if args.seed < 0:
         raise ValueError(f"--seed must be an integer >= 0; got {args.seed}")
-    return {"mc": False, "sphere": Sphere(float(r)), "method": method,
+    defaults = _DEFAULTS if source is None else {"samples": source.samples, "frames": source.frames}
+    return {"mc": source is not None, "source": source, "sphere": Sphere(float(r), light="distant"),
+            "method": source.method if source is not None else method,
             "pixels": _check_count("--pixels P", args.pixels, 1),
             "samples": _check_count("--samples N", args.samples if args.samples is not None else
-                                    _DEFAULTS["samples"], 1),
-            "frames": _check_count("--frames K", args.frames if args.frames is not None else _DEFAULTS["frames"], 1),
+                                    defaults["samples"], 1 if source is None else source.min_samples),
+            "frames": _check_count("--frames K", args.frames if args.frames is not None else defaults["frames"], 1),
             "rejection_control": args.rejection_control != "off"}
 
 
@@ -214,6 +226,10 @@ def _sphere_one(model, medium, plan, seed) -> dict:
     R = plan["sphere"].radius
     inside, gamma = _side_view(R, plan["pixels"])
     t0 = time.perf_counter()
+    if plan["mc"]:
+        r = plan["source"].sphere_run(medium, R, gamma, plan["samples"] * plan["frames"], seed)
+        return {"image": np.where(inside, r["profile"][:, None], 0.0), "profile": r["profile"], "stderr": r["stderr"],
+                "gamma": gamma, "seconds": r["seconds"], "extra": r["extra"]}
     if plan["method"] == "quadrature":
         m, se, extra = lit_sphere_exitance(model, medium, R, gamma), None, {}
     else:
@@ -231,7 +247,7 @@ def _run_sphere(args, plan, png, npy, js) -> int:
     from .image import auto_exposure, write_png
 
     media = _media(args)
-    model = get_model(args.model)
+    model = None if plan["mc"] else get_model(args.model)
     runs = [_sphere_one(model, md, plan, args.seed) for _, md in media]
     image = runs[0]["image"] if len(runs) == 1 else np.stack([r["image"] for r in runs], axis=-1)
     exposure = auto_exposure(image)
@@ -241,18 +257,21 @@ def _run_sphere(args, plan, png, npy, js) -> int:
     R, gamma = plan["sphere"].radius, runs[0]["gamma"]
     est = plan["method"] == "estimator"
     doc = {
-        "command": "render", "model": model.name, "method": plan["method"], "geometry": plan["sphere"].to_dict(),
+        "command": "render", "model": args.model.strip().lower() if plan["mc"] else model.name,
+        "method": plan["method"], "geometry": plan["sphere"].to_dict(),
         "light": {"kind": "distant", "direction": [0.0, 0.0, -1.0], "irradiance": 1.0},
         "media": [md.as_dict() for _, md in media], "channels": [ch for ch, _ in media], "material": args.material,
         "samples": plan["samples"] if est else None, "frames": plan["frames"] if est else None,
         "rejection_control": plan["rejection_control"] if est else None, "seed": args.seed,
+        "photons": plan["samples"] * plan["frames"] if plan["mc"] else None,
         "image": {"file": npy.name, "shape": list(image.shape),
                   "axes": "M[iz, iy] (, channel): the side view from +x, y = -R + (iy + 1/2) 2R/P, z likewise "
                           "over [-2R, 0]; 0 off the sphere; the PNG shows +z up",
                   "units": "exitance per unit area of the sphere per unit irradiance of the light"},
         "profile": {"gamma_deg": np.degrees(gamma).tolist(), "arc_length": (R * gamma).tolist(),
                     "M": [r["profile"].tolist() for r in runs],
-                    "stderr": [r["stderr"].tolist() for r in runs] if est and plan["frames"] > 1 else None,
+                    "stderr": [r["stderr"].tolist() for r in runs] if (est and plan["frames"] > 1) or plan["mc"]
+                    else None,
                     "note": "M at the polar angle gamma from the top pole (one value per image row)"},
         "seconds": [r["seconds"] for r in runs], "runs": [r["extra"] for r in runs],
         "png": {"file": png.name, "exposure": exposure, "tone_map": "Reinhard c/(1+c), sRGB; max luminance -> 4"},

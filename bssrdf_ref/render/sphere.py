@@ -81,7 +81,7 @@ from .estimator import Render
 from .quadrature import peak_length
 
 __all__ = ["lit_sphere_exitance", "lit_sphere_bin_average", "lit_sphere_estimate", "select_sphere_pairs", "Rule", "FINE",
-           "COARSE"]
+           "COARSE", "binned_curve_at"]
 
 _DOWN = np.array([0.0, 0.0, -1.0])  # the light's direction of travel
 
@@ -362,3 +362,18 @@ def lit_sphere_estimate(model, medium: Medium, radius: float, gamma, samples: in
     return Render(a.mean(0).reshape(g.shape), stderr, int(frames), int(samples), int(xo.shape[0] * samples),
                   bool(rejection), np.array(seconds), np.array(kept), a.sum(1), int(seed),
                   {"gamma": g, "calls": np.array(calls), "radius": sphere.radius})
+
+
+def binned_curve_at(edges, values, radius: float, gamma) -> np.ndarray:
+    """A curve binned over annuli of arc length ``edges`` (bin averages ``values``, as the tracer's
+    radial tally of the lit sphere) at polar angles ``gamma``: linear in γ in log M between the bin
+    centres, constant beyond the outer ones, 0 at NaN (off the sphere). Bins holding 0 are skipped."""
+    e = np.asarray(edges, dtype=np.float64)
+    centres = 0.5 * (e[1:] + e[:-1]) / radius
+    v = np.asarray(values, dtype=np.float64)
+    ok = v > 0
+    if not np.any(ok):
+        return np.zeros(np.shape(gamma))
+    g = np.asarray(gamma, dtype=np.float64)
+    out = np.exp(np.interp(np.nan_to_num(g, nan=0.0), centres[ok], np.log(v[ok])))
+    return np.where(np.isnan(g), 0.0, out)

@@ -143,3 +143,21 @@ def test_the_light_is_named():
         Sphere(1.0, light="sky")
     assert Sphere(1.0, light="distant").to_dict() == {"kind": "sphere", "radius": 1.0, "light": "distant"}
     assert Sphere(1.0).to_dict() == {"kind": "sphere", "radius": 1.0}
+
+
+def test_render_mc_sphere_is_the_stored_lit_sphere():
+    """``render mc --sphere R``'s trace (another seed, fewer photons) against the stored lit-sphere
+    reference of the same medium, at the bin centres where its reading is the bin itself:
+    chi-square of the differences with both standard errors below its 1 - 1e-4 quantile
+    (false-failure rate 1e-4)."""
+    from bssrdf_ref import Medium as _Medium
+    from montecarlo.cli import render_mc_sphere
+    from profiles import lit_spheres
+
+    stored = lit_spheres.load(10.0, "g")
+    v_ref, se_ref = stored.exitance("all")
+    centres = 0.5 * (stored.edges[1:] + stored.edges[:-1]) / stored.radius
+    out = render_mc_sphere(_Medium(**stored.definition["medium"]), stored.radius, centres, 400_000, 11)
+    z2 = (out["profile"] - v_ref) ** 2 / (out["stderr"] ** 2 + se_ref ** 2)
+    assert np.all(np.isfinite(z2)) and len(z2) == lit_spheres.BINS
+    assert float(np.sum(z2)) < stats.chi2.ppf(1 - 1e-4, len(z2)), float(np.sum(z2))

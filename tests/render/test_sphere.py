@@ -137,7 +137,7 @@ def test_cli_renders_the_lit_sphere(method, tmp_path, run_cli):
     doc = json.loads((tmp_path / "s.json").read_text())
     img = np.load(tmp_path / "s.npy")
     prof = np.array(doc["profile"]["M"][0])
-    assert img.shape == (4, 4) and out.exists() and doc["geometry"] == {"kind": "sphere", "radius": 3.0}
+    assert img.shape == (4, 4) and out.exists() and doc["geometry"] == {"kind": "sphere", "radius": 3.0, "light": "distant"}
     assert np.allclose(img[:, 2], prof) and img[0, 0] == 0.0  # each row is M(γ) of its row; corners off the sphere
     if method[0] == "--method":
         gam = np.radians(doc["profile"]["gamma_deg"])
@@ -151,7 +151,8 @@ def test_cli_renders_the_lit_sphere(method, tmp_path, run_cli):
     (["standard-dipole", "--sphere", "2", "--theta-i", "30"], "--theta-i"),
     (["standard-dipole", "--sphere", "2", "--extent", "3"], "--extent"),
     (["standard-dipole", "--sphere", "2", "--method", "quadrature", "--samples", "8"], "apply to --method estimator"),
-    (["mc", "--sphere", "2"], "the tracer's lit sphere is not wired yet"),
+    (["mc", "--sphere", "2", "--method", "quadrature"], "apply to a MODEL; 'mc' traces photons"),
+    (["mc", "--sphere", "2", "--samples", "8"], "--samples N must be an integer >= 32"),
     (["standard-dipole"], "--light is required"),
 ])
 def test_cli_bad_sphere_input_is_one_line_and_exit_2(argv, word, tmp_path, run_cli, one_line_error):
