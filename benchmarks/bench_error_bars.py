@@ -1,0 +1,87 @@
+"""Are the error bars of every offered variance technique honest on hard scenes? (issue 30)
+
+Each technique of ``montecarlo.variance`` that ``trace --variance`` offers (splitting, adjoint,
+pilot, dwivedi) traces each of :data:`SCENES` with the scene's tallies, batches and target, a fixed
+seed and a photon cap, and is held against an independent estimate of the same bins
+(:mod:`profiles.error_bars`): the stored reference where another technique made it, else (the
+store's own technique) a run of the Dwivedi walk, same scene and cap, another seed. Printed per technique and
+scene: chi²/dof with its band at the stated false-failure rate, dof, the worst z, the signs of the
+bins with |z| > 2.5 (+ high, - low) and how many of those the run's heavy-tail flag caught.
+
+    python benchmarks/bench_error_bars.py [--seeds 101 102] [--photons 2000000] [--save DIR]
+
+The scenes (profiles.error_bars.HARD_SCENES): the σa = 1 paper panels at 45° and 60° (α' = 0.5, where the finding of issue 30 was
+made), two grazing stress scenes (80°, g = 0.9; α' = 0.3 at η = 1.5 and α' = 0.5 at η = 1) and two
+low-albedo map scenes at θi >= 75° (α' = 0.1 at 85°, α' = 0.3 at 75°).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import profiles  # noqa: E402
+from profiles.error_bars import HARD_SCENES, WORST_Z, held_against, independent_estimate, offered, trace_for_check  # noqa: E402
+
+#: photon cap of each run (the scene's target stops it sooner where it is met): ~10 s a run here
+PHOTONS = 2_000_000
+#: two-sided false-failure rate of one (technique, scene) cell's band
+ALPHA = 4e-4
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[101])
+    ap.add_argument("--photons", type=int, default=PHOTONS, help="photon cap of each run")
+    ap.add_argument("--time", type=float, default=120.0, help="time limit of each run, s (a safety: it makes a run "
+                    "depend on the machine)")
+    ap.add_argument("--scenes", nargs="+", default=list(HARD_SCENES))
+    ap.add_argument("--techniques", nargs="+", default=offered())
+    ap.add_argument("--save", default=None, help="directory for the runs (npz + json) and a rows.json")
+    args = ap.parse_args(argv)
+    print(f"# {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; cap {args.photons:,d} photons a run (time limit {args.time:g} s); seeds {args.seeds}; "
+          f"band at a two-sided false-failure rate {ALPHA:g} per cell")
+    print(f"{'technique':10s} {'scene':24s} {'seed':>4s} {'vs':6s} {'chi2/dof':>8s} {'band':>13s} {'dof':>3s} "
+          f"{'worst z':>7s} {'photons':>9s} {'stop':>4s} {'s':>4s}  worst bins (x z flagged)")
+    rows, cache = [], {}
+    for name in args.scenes:
+        sc, ref = profiles.scene(name), profiles.load(name)
+        for tech in args.techniques:
+            for seed in args.seeds:
+                t0 = time.perf_counter()
+                run = trace_for_check(sc, tech, seed, args.photons, args.time)
+                key = (name, seed) if ref.result.options["variance"]["method"] == tech else name
+                if key not in cache:
+                    cache[key] = independent_estimate(sc, ref.result, tech, seed + 1000, args.photons)
+                other, vs = cache[key]
+                c = held_against(sc, run, other)
+                lo, hi = c.band(ALPHA)
+                bad = c.worst(WORST_Z)
+                worst = " ".join(f"{c.x[i]:+.1f}:{c.z[i]:+.1f}{'F' if c.flagged[i] else ''}" for i in bad[:6])
+                mark = "" if lo <= c.per_dof <= hi else " OUT"
+                print(f"{tech:10s} {name:24s} {seed:4d} {vs:6s} {c.per_dof:8.2f} [{lo:4.2f}, {hi:5.2f}] {c.dof:3d} "
+                      f"{c.worst_z:+7.2f} {run.photons:9.3g} {run.stats['target']['stopped_by'][:4]:>4s} {time.perf_counter() - t0:4.0f}  {worst}{mark}",
+                      flush=True)
+                rows.append({"technique": tech, "scene": name, "seed": seed, "vs": vs, "chi2": c.chi2, "dof": c.dof,
+                             "band": [lo, hi], "scale": c.scale, "nu": c.nu, "x": c.x.tolist(), "z": c.z.tolist(),
+                             "flagged": c.flagged.tolist(), "photons": run.photons,
+                             "stopped_by": run.stats["target"]["stopped_by"]})
+                if args.save:
+                    run.save(Path(args.save) / f"{tech}-{name}-{seed}.npz")
+    worst = [(r["z"][i], r["flagged"][i]) for r in rows for i in range(r["dof"]) if abs(r["z"][i]) > WORST_Z]
+    caught = sum(f for _, f in worst)
+    low = sum(z < 0 for z, _ in worst)
+    print(f"# bins with |z| > {WORST_Z}: {len(worst)} over {len(rows)} runs ({low} low), {caught} flagged heavy-tailed")
+    if args.save:
+        (Path(args.save) / "rows.json").write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
