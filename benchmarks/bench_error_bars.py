@@ -26,6 +26,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import numpy as np  # noqa: E402
+
 import profiles  # noqa: E402
 from profiles.error_bars import HARD_SCENES, WORST_Z, held_against, independent_estimate, offered, trace_for_check  # noqa: E402
 
@@ -33,6 +35,32 @@ from profiles.error_bars import HARD_SCENES, WORST_Z, held_against, independent_
 PHOTONS = 2_000_000
 #: two-sided false-failure rate of one (technique, scene) cell's band
 ALPHA = 4e-4
+
+
+def spread(name: str, technique: str, seeds: list[int], photons: int) -> None:
+    """Per counted bin over independent runs of one technique: the mean of the runs against the
+    store (bias), the runs' spread against their mean reported standard error (honesty: 1 when
+    the error bars are right), the skewness of the runs' values, the share of runs reading below
+    the store, and how often the heavy-tail flag was up."""
+    from scipy import stats
+
+    sc, ref = profiles.scene(name), profiles.load(name)
+    runs = [trace_for_check(sc, technique, s, photons) for s in seeds]
+    tally = ref.plane_tally
+    b, eb = ref.result.value(tally)
+    v = np.array([r.value(tally)[0] for r in runs])
+    e = np.array([r.value(tally)[1] for r in runs])
+    f = np.array([r.heavy_tail(tally) for r in runs])
+    t = sc.target()
+    x = ref.x
+    use = (b >= t.floor) & (np.abs(x) >= t.r_min) & (np.abs(x) <= t.r_max)
+    print(f"# {technique} on {name}: {len(runs)} runs of {photons:,d} photons (seeds {seeds[0]}..{seeds[-1]})")
+    print(f"{'x':>5s} {'mean/store':>10s} {'z(mean)':>7s} {'sd/se':>6s} {'skew':>6s} {'low':>5s} {'flagged':>7s}")
+    for i in np.flatnonzero(use):
+        m, sd, se = v[:, i].mean(), v[:, i].std(ddof=1), np.sqrt(np.mean(e[:, i] ** 2))
+        zm = (m - b[i]) / np.hypot(sd / np.sqrt(len(runs)), eb[i])
+        print(f"{x[i]:5.1f} {m / b[i]:10.4f} {zm:+7.2f} {sd / se:6.2f} {stats.skew(v[:, i]):+6.2f} "
+              f"{np.mean(v[:, i] < b[i]):5.2f} {f[:, i].mean():7.2f}")
 
 
 def main(argv=None) -> int:
@@ -44,7 +72,13 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", nargs="+", default=list(HARD_SCENES))
     ap.add_argument("--techniques", nargs="+", default=offered())
     ap.add_argument("--save", default=None, help="directory for the runs (npz + json) and a rows.json")
+    ap.add_argument("--spread", type=int, default=0, metavar="N",
+                    help="instead of the table: N runs (seeds from the first --seeds) of the first --techniques on "
+                         "the first --scenes, their spread and skewness per bin (spread())")
     args = ap.parse_args(argv)
+    if args.spread:
+        spread(args.scenes[0], args.techniques[0], list(range(args.seeds[0], args.seeds[0] + args.spread)), args.photons)
+        return 0
     print(f"# {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; cap {args.photons:,d} photons a run (time limit {args.time:g} s); seeds {args.seeds}; "
           f"band at a two-sided false-failure rate {ALPHA:g} per cell")
     print(f"{'technique':10s} {'scene':24s} {'seed':>4s} {'vs':6s} {'chi2/dof':>8s} {'band':>13s} {'dof':>3s} "
@@ -69,7 +103,7 @@ def main(argv=None) -> int:
                       f"{c.worst_z:+7.2f} {run.photons:9.3g} {run.stats['target']['stopped_by'][:4]:>4s} {time.perf_counter() - t0:4.0f}  {worst}{mark}",
                       flush=True)
                 rows.append({"technique": tech, "scene": name, "seed": seed, "vs": vs, "chi2": c.chi2, "dof": c.dof,
-                             "band": [lo, hi], "scale": c.scale, "nu": c.nu, "x": c.x.tolist(), "z": c.z.tolist(),
+                             "band": [lo, hi], "weights": c.weights.tolist(), "x": c.x.tolist(), "z": c.z.tolist(),
                              "flagged": c.flagged.tolist(), "photons": run.photons,
                              "stopped_by": run.stats["target"]["stopped_by"]})
                 if args.save:

@@ -9,14 +9,19 @@ difference is close to normal), with both standard errors,
     z_i = (a_i - b_i) / sqrt(se_a,i² + se_b,i²),   chi² = Σ z_i².
 
 Honest error bars give E[chi²] = k, the number of bins. The bins of one run are correlated (a
-photon's next-event scores land in several bins), so chi² is not chi²(k): for z ~ N(0, R) it has
-mean k and variance 2 tr(R²). Its law is taken as c · chi²(ν) with the same two moments,
-c = tr(R²) / k and ν = k² / tr(R²) (Satterthwaite 1946, "An approximate distribution of
-estimates of variance components", Biometrics Bull. 2(6)), R the correlation matrix of the
-difference: the run's own batch covariance (:func:`montecarlo.precision.batch_covariance`) plus
-the reference's standard errors with the same correlation (as tests/profiles/test_fresh_runs.py
-takes it). The band of chi²/k at a two-sided false-failure rate α is then
-[c · chi²_ν(α/2) / k, c · chi²_ν(1 - α/2) / k].
+photon's next-event scores land in several bins: neighbouring bins of the σa = 1 panel at 0.4-0.6),
+so chi² is not chi²(k): for z ~ N(0, R) it is Σ λ_i χ²_1 over the eigenvalues λ_i of R, the
+correlation matrix of the differences, built from each run's own batch covariance
+(:func:`montecarlo.precision.batch_covariance`; for a reference that kept no batch sums, its
+standard errors with the run's correlation, as tests/profiles/test_fresh_runs.py takes it). Its
+upper quantile is taken from Pearson's three-moment fit a χ²_ν + b, its lower one from the
+two-moment fit c χ²_ν (:func:`chi2_band`). Checked against 4e5 draws of Σ λ_i χ²_1 for the R of
+adjoint, splitting and Dwivedi runs on the σa = 1 panel at 45° (24 bins, tr(R²)/k = 1.4-3.7),
+at 2e-4 a side: the two-moment fit let 1.3e-3 of the draws past its upper end, the three-moment
+fit 2.3e-4 to 2.9e-4; below the lower end the two-moment fit let none.
+The λ_i come from R estimated with B batches, whose sampling noise spreads them (by about
+(k - 1)/(B - 1) in tr(R²)/k): the band comes out a little wider than the true one, so the stated
+false-failure rate is an upper bound.
 
 The worst bins (largest |z|) are reported with their sign (a technique whose rare, large
 contributions are under-sampled reads low) and whether the run's heavy-tail flag
@@ -60,14 +65,13 @@ class ErrorBarCheck:
     """One run held against an independent estimate of the same bins (module docstring).
 
     ``x``, ``z``, ``flagged``: the compared bins' centres, z-scores and the run's heavy-tail flags;
-    ``chi2`` = Σ z², ``dof`` = the bins compared; ``scale`` and ``nu``: the moment-matched law
-    chi² ~ scale · chi²(nu) of correlated bins."""
+    ``chi2`` = Σ z², ``dof`` = the bins compared; ``weights``: the eigenvalues of the correlation
+    matrix R of the differences, so that chi² = Σ weights_i χ²_1 for honest error bars."""
 
     x: np.ndarray
     z: np.ndarray
     flagged: np.ndarray
-    scale: float
-    nu: float
+    weights: np.ndarray
 
     @property
     def dof(self) -> int:
@@ -93,16 +97,32 @@ class ErrorBarCheck:
 
     def band(self, alpha: float) -> tuple[float, float]:
         """chi²/dof's two-sided band at false-failure rate ``alpha`` (:func:`chi2_band`)."""
-        return chi2_band(self.dof, self.scale, self.nu, alpha)
-
-    def p_value(self) -> float:
-        """Upper tail probability of chi² under honest error bars (small: error bars too small)."""
-        return float(stats.chi2.sf(self.chi2 / self.scale, self.nu))
+        return chi2_band(self.weights, alpha)
 
 
-def chi2_band(k: int, scale: float, nu: float, alpha: float) -> tuple[float, float]:
-    """[lo, hi] of chi²/k for chi² ~ scale · chi²(nu), holding with probability 1 - ``alpha``."""
-    return (scale * float(stats.chi2.ppf(alpha / 2, nu)) / k, scale * float(stats.chi2.ppf(1 - alpha / 2, nu)) / k)
+def _pearson(weights: np.ndarray) -> tuple[float, float, float]:
+    """(a, ν, b) of Q = Σ w_i χ²_1 ≈ a χ²_ν + b with Q's mean, variance and skewness: c_j = Σ w^j,
+    a = c3 / c2, ν = c2³ / c3², b = c1 - a ν (Pearson's three-moment approximation, as Imhof 1961,
+    "Computing the distribution of quadratic forms in normal variables", Biometrika 48, §3)."""
+    w = np.asarray(weights, dtype=float)
+    c1, c2, c3 = float(w.sum()), float((w ** 2).sum()), float((w ** 3).sum())
+    a, nu = c3 / c2, c2 ** 3 / c3 ** 2
+    return a, nu, c1 - a * nu
+
+
+def chi2_band(weights: np.ndarray, alpha: float) -> tuple[float, float]:
+    """[lo, hi] of chi²/k, k = len(weights), for chi² = Σ weights_i χ²_1 (correlated unit normals whose
+    correlation matrix has the eigenvalues ``weights``), each side with probability ``alpha`` / 2:
+    the upper end from Pearson's three-moment fit (:func:`_pearson`), the lower from the two-moment
+    fit c χ²_ν, c = c2 / c1, ν = c1² / c2 (Satterthwaite 1946, Biometrics Bull. 2(6)); the
+    three-moment fit has a floor b > 0 that real draws go below, and the two-moment fit's upper
+    tail is too light (module docstring)."""
+    a, nu, b = _pearson(weights)
+    w = np.asarray(weights, dtype=float)
+    c1, c2 = float(w.sum()), float((w ** 2).sum())
+    lo = c2 / c1 * float(stats.chi2.ppf(alpha / 2, c1 * c1 / c2))
+    hi = a * float(stats.chi2.ppf(1 - alpha / 2, nu)) + b
+    return lo / len(w), hi / len(w)
 
 
 def _counted(sc: Scene, ref: Result, tally: str) -> np.ndarray:
@@ -114,25 +134,32 @@ def _counted(sc: Scene, ref: Result, tally: str) -> np.ndarray:
     return (v >= t.floor) & (d >= t.r_min) & (d <= t.r_max)
 
 
+def _correlation(res: Result, tally: str, use: np.ndarray) -> np.ndarray | None:
+    """The correlation matrix of ``res``'s bins ``use`` of ``tally`` from its batch sums (None when
+    the run did not keep them)."""
+    got = res.batch_sums(tally)
+    if got is None:
+        return None
+    sums, n_b = got
+    return correlation_of(batch_covariance(sums[:, use], n_b)[1])
+
+
 def held_against(sc: Scene, run: Result, ref: Result) -> ErrorBarCheck:
     """``run`` held against the independent ``ref`` (same scene ``sc``, same bins) on the plane
-    tally over the counted, resolved bins (module docstring). The run must keep its batch sums
-    (a target run does: :meth:`montecarlo.Result.batch_sums`)."""
+    tally over the counted, resolved bins (module docstring). The run must keep the batch sums of
+    its plane tally (every run since they were kept does: :meth:`montecarlo.Result.batch_sums`)."""
     tally = run.tallies.plane_tally()
     (a, ea), (b, eb) = run.value(tally), ref.value(tally)
     with np.errstate(divide="ignore", invalid="ignore"):
         resolved = (a > 0) & (b > 0) & (ea < MAX_REL * a) & (eb < MAX_REL * b)
     use = np.flatnonzero(_counted(sc, ref, tally) & resolved)
-    sums, n_b = run.batch_sums(tally)
-    _, cov = batch_covariance(sums[:, use], n_b)
-    corr = correlation_of(cov)
     se = np.hypot(ea[use], eb[use])
-    d_cov = corr * np.outer(ea[use], ea[use]) + corr * np.outer(eb[use], eb[use])
-    r = d_cov / np.outer(se, se)
-    k, tr2 = use.size, float(np.sum(r * r))
+    corr_a = _correlation(run, tally, use)
+    corr_b = _correlation(ref, tally, use)
+    d_cov = corr_a * np.outer(ea[use], ea[use]) + (corr_a if corr_b is None else corr_b) * np.outer(eb[use], eb[use])
+    weights = np.clip(np.linalg.eigvalsh(d_cov / np.outer(se, se)), 0.0, None)
     x = 0.5 * (run.arrays[f"{tally}/x_edges"][1:] + run.arrays[f"{tally}/x_edges"][:-1])
-    return ErrorBarCheck(x=x[use], z=(a[use] - b[use]) / se, flagged=run.heavy_tail(tally)[use],
-                         scale=tr2 / k if k else 1.0, nu=k * k / tr2 if k else 1.0)
+    return ErrorBarCheck(x=x[use], z=(a[use] - b[use]) / se, flagged=run.heavy_tail(tally)[use], weights=weights)
 
 
 def trace_for_check(sc: Scene, variance, seed: int, max_photons: int, time_limit: float | None = None) -> Result:

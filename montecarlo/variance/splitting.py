@@ -22,7 +22,8 @@ figure of merit). Weight windows are unbiased for any importance.
 * configuration: :class:`Splitting` (frozen; :meth:`Splitting.resolve` fills the defaults for
   a scene and validates);
 * kernel hook: :func:`lateral_level` (:func:`chord_level` on a sphere), the mesh's cell lookup,
-  called through :func:`montecarlo.variance.hooks.collision_window` at every collision;
+  called through :func:`montecarlo.variance.hooks.collision_window` at every collision and at the
+  windows' checkpoints along a flight (:func:`lateral_windows`);
 * registry entry: :data:`TECHNIQUE` (``"splitting"``), and the window generator method
   ``"lateral"``.
 """
@@ -203,16 +204,26 @@ class ChordLevels(LateralLevels):
 
 def lateral_windows(kappa, power, rho0, rho_max, plane, max_level, radius=None) -> WeightWindows:
     """Windows [W_j / 2, 2 W_j], W_j = 2^-j, survival W_j, on the levels of :class:`LateralLevels`
-    (``radius`` None), or of :class:`ChordLevels` on a sphere of ``radius``, where a flight also meets
-    its window every :data:`~montecarlo.variance.windows.CHECKPOINT` mean free paths and at each
-    internal reflection, and a family makes at most :data:`SPHERE_MAX_TRACKS` tracks (a chord across
-    the sphere, straight or reflected, spans many levels without a collision)."""
+    (``radius`` None), or of :class:`ChordLevels` on a sphere of ``radius``. A flight meets its window
+    every :data:`~montecarlo.variance.windows.CHECKPOINT` mean free paths as well as at collisions
+    (on a sphere also at each internal reflection, and a family makes at most
+    :data:`SPHERE_MAX_TRACKS` tracks: a chord across the sphere, straight or reflected, spans many
+    levels without a collision).
+
+    Why checkpoints on plane faces too (issue 30, ``benchmarks/bench_error_bars.py``): with windows
+    at collisions only, a photon that crosses many levels in one flight arrives far from the beam
+    far above its window, as in analog transport, and the far bins' means rest on such rare
+    photons. On the σa = 1 panel at 45° (α' = 0.5, bins to |x| = 6.5), 2e6 photons, seeds 101-103,
+    held against the stored reference: chi²/dof 15.8, 5.6 and 4.2 over 15-21 resolved bins, the
+    worst bins 15-50% low at z down to -10.8 and none flagged; with checkpoints every mean free
+    path 0.78, 0.80 and 1.20 over all 24 bins, at 17 tracks a photon instead of 5-7 (2.5x the
+    seconds). A checkpoint only splits (``apply_window``), so the windows stay unbiased."""
     j = np.arange(-max_level, max_level + 1)
     target = 0.5 ** j.astype(np.float64)
     if radius is None:
         mesh = LateralLevels(kappa, power, rho0, rho_max, plane, max_level)
         return WeightWindows(mesh, 0.5 * target, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=64,
-                             max_stack=4096)
+                             max_stack=4096, checkpoint_step=CHECKPOINT)
     mesh = ChordLevels(kappa, power, rho0, rho_max, plane, max_level, float(radius))
     return WeightWindows(mesh, 0.5 * target, upper_bound_ratio=4.0, survival_ratio=2.0, max_split=64,
                          max_stack=4096, max_tracks=SPHERE_MAX_TRACKS, checkpoint_step=CHECKPOINT,
