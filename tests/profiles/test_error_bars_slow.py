@@ -6,8 +6,13 @@ fixed seed and a photon cap, and is held against an independent estimate of the 
 stored reference where another technique made it, else a Dwivedi-walk run (for the store's own technique).
 chi²/dof over the counted bins, with both standard errors, must lie in its band: the two-sided
 [ALPHA/2, 1 - ALPHA/2] quantiles of the moment-matched law of correlated bins
-(:mod:`profiles.error_bars`). False-failure rate: ALPHA = 4e-4 per cell, about 1% over the 24
+(:mod:`profiles.error_bars`). False-failure rate: ALPHA = 4e-4 per cell (two-sided; the band's
+upper end checked against draws of the exact law, profiles.error_bars), at most 1% over the 24
 cells. Runs are fixed by their seeds and photon caps (a time limit only guards the test's length).
+
+What it caught (benchmarks/bench_error_bars.py): lateral splitting on plane faces with windows at
+collisions only, on the σa = 1 panels, chi²/dof 4.2-15.8 at 45° (three seeds) and 3.2 at 60°, the
+far bins 15-50% low; with its flight checkpoints (montecarlo/variance/splitting.py) 0.8-1.2.
 """
 
 from functools import lru_cache
