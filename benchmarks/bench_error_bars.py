@@ -13,6 +13,14 @@ bins with |z| > 2.5 (+ high, - low) and how many of those the run's heavy-tail f
 The scenes (profiles.error_bars.HARD_SCENES): the σa = 1 paper panels at 45° and 60° (α' = 0.5, where the finding of issue 30 was
 made), two grazing stress scenes (80°, g = 0.9; α' = 0.3 at η = 1.5 and α' = 0.5 at η = 1) and two
 low-albedo map scenes at θi >= 75° (α' = 0.1 at 85°, α' = 0.3 at 75°).
+
+Measured (2-vCPU guest under a load of 3-4 from other jobs, 2e6 photons a run, seeds 101 and 102,
+48 runs, 11 min): every cell inside its band. chi²/dof pooled over the six scenes: splitting 1.10,
+adjoint 1.08, Dwivedi 1.11, pilot (against the Dwivedi walk) 1.01; all 1,230 compared z: mean
++0.09, sd 1.03, 1.7% beyond |z| = 2.5. Seconds a run: 5-46 (splitting on the stress scenes the
+slowest). Before splitting's flight checkpoints on plane faces (montecarlo/variance/splitting.py)
+it scored 15.8 and 5.6 at 45° and 1.8 and 3.2 at 60° on the σa = 1 panels, every worst bin low
+(benchmarks/heavy_tail.md, "Bins that read low").
 """
 
 from __future__ import annotations

@@ -45,7 +45,11 @@ batch sums tells a heavier tail from a lucky skewed draw only so often); one bat
 16 standard deviations (the mean moves by 2 standard errors) 1.00, by 10 (1.25 standard errors)
 0.83-0.86. Hill's tail index of the 8 largest batch sums (MCNP's slope > 3) and the largest
 batch's share (> 0.15) flag fewer honest bins but miss single outliers (<= 0.006). A flagged
-bin is shown but never used for metrics or tolerances. A target counts it at its own error: one
+bin is shown but never used for metrics or tolerances. What the flag cannot see: a bin that reads
+low because the rare large contributions carrying part of its mean fell in no batch (its batches
+then look normal). Lateral splitting without flight checkpoints read 15-50% low on the σa = 1
+panel's far bins, and the flag caught 2 of the 16 bins beyond |z| = 2.5 (benchmarks/heavy_tail.md,
+"Bins that read low"); only an independent estimate sees that (:mod:`profiles.error_bars`). A target counts it at its own error: one
 batch moves a bin's mean by G sqrt(B) / (B - 1) <= 1 of its standard error (equal batches, G
 Grubbs' statistic, the ``grubbs`` value of :func:`heavy_tail`), so at a met target no batch
 moves a counted bin by more than the target, flagged or not. The run file keeps the per-batch
