@@ -12,7 +12,7 @@ from bssrdf_ref import Medium
 from bssrdf_ref.models.exact_halfspace import plane_albedo
 from montecarlo import PlaneNEE, PlaneStrip, TallySpec, simulate
 from montecarlo.rng import batch_states
-from montecarlo.variance import AdjointWindows, DwivediWalk, PilotWindows, WeightWindows
+from montecarlo.variance import AdjointWindows, DwivediWalk, PilotWindows, Splitting, WeightWindows
 from montecarlo.variance.dwivedi import dwivedi_flight, dwivedi_survival
 from montecarlo.variance.eigenvalue import dwivedi_nu, medium_nu
 from montecarlo.variance.adjoint import FAR_STEP
@@ -125,6 +125,21 @@ def test_total_is_the_exact_plane_albedo(variance):
         off = simulate(m, 45.0, 64_000, 11, tallies=NEE, progress=False,
                        variance=type(variance)(checkpoint=None))
         assert res.stats["tracks"] > 1.2 * off.stats["tracks"]
+
+
+def test_lateral_splitting_on_a_plane_meets_its_window_along_flights_and_keeps_the_exact_total():
+    """Lateral splitting's plane windows have flight checkpoints every CHECKPOINT mean free paths
+    (issue 30: without them the σa = 1 panel's far bins read 15-50% low, benchmarks/heavy_tail.md,
+    "Bins that read low"). α = 0.5, 45°: the total is Chandrasekhar's plane albedo, |z| < 4
+    (false-failure rate 6e-5), and weight is booked."""
+    m = Medium(1.0, 1.0)
+    assert Splitting().windows(m, NEE, 45.0).checkpoint_step == CHECKPOINT
+    res = simulate(m, 45.0, 64_000, 11, tallies=NEE, progress=False, variance="splitting")
+    t, se = res.total()
+    exact = float(plane_albedo(m.albedo, math.cos(math.radians(45.0))))
+    assert abs(t - exact) < 4 * se, (t, se, exact)
+    e = res.energy()
+    assert e["escaped"][0] + e["absorbed"][0] == pytest.approx(1.0 - e["specular"][0], abs=1e-9)
 
 
 @pytest.mark.parametrize("medium, theta, grid, variance", [
