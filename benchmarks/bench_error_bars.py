@@ -10,9 +10,10 @@ bins with |z| > 2.5 (+ high, - low) and how many of those the run's heavy-tail f
 
     python benchmarks/bench_error_bars.py [--seeds 101 102] [--photons 2000000] [--save DIR]
 
-The scenes (profiles.error_bars.HARD_SCENES): the σa = 1 paper panels at 45° and 60° (α' = 0.5, where the finding of issue 30 was
-made), two grazing stress scenes (80°, g = 0.9; α' = 0.3 at η = 1.5 and α' = 0.5 at η = 1) and two
-low-albedo map scenes at θi >= 75° (α' = 0.1 at 85°, α' = 0.3 at 75°).
+The scenes (profiles.error_bars.HARD_SCENES): the σa = 1 paper panels at 45° and 60° (α' = 0.5,
+where the finding of issue 30 was made), two grazing stress scenes (80°, g = 0.9; α' = 0.3 at
+η = 1.5 and α' = 0.5 at η = 1) and two low-albedo map scenes at θi >= 75° (α' = 0.1 at 85°,
+α' = 0.3 at 75°).
 
 Measured (2-vCPU guest under a load of 3-4 from other jobs, 2e6 photons a run, seeds 101 and 102,
 48 runs, 11 min): every cell inside its band. chi²/dof pooled over the six scenes: splitting 1.10,
@@ -37,7 +38,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 import profiles  # noqa: E402
-from profiles.error_bars import HARD_SCENES, WORST_Z, held_against, independent_estimate, offered, trace_for_check  # noqa: E402
+from profiles.error_bars import (HARD_SCENES, WORST_Z, held_against, independent_estimate, offered,  # noqa: E402
+                                 trace_for_check)
 
 #: photon cap of each run (the scene's target stops it sooner where it is met): ~10 s a run here
 PHOTONS = 2_000_000
@@ -85,10 +87,12 @@ def main(argv=None) -> int:
                          "the first --scenes, their spread and skewness per bin (spread())")
     args = ap.parse_args(argv)
     if args.spread:
-        spread(args.scenes[0], args.techniques[0], list(range(args.seeds[0], args.seeds[0] + args.spread)), args.photons)
+        seeds = list(range(args.seeds[0], args.seeds[0] + args.spread))
+        spread(args.scenes[0], args.techniques[0], seeds, args.photons)
         return 0
-    print(f"# {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; cap {args.photons:,d} photons a run (time limit {args.time:g} s); seeds {args.seeds}; "
-          f"band at a two-sided false-failure rate {ALPHA:g} per cell")
+    print(f"# {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; cap {args.photons:,d} photons a run "
+          f"(time limit {args.time:g} s); seeds {args.seeds}; band at a two-sided false-failure rate {ALPHA:g} "
+          "per cell")
     print(f"{'technique':10s} {'scene':24s} {'seed':>4s} {'vs':6s} {'chi2/dof':>8s} {'band':>13s} {'dof':>3s} "
           f"{'worst z':>7s} {'photons':>9s} {'stop':>4s} {'s':>4s}  worst bins (x z flagged)")
     rows, cache = [], {}
@@ -108,7 +112,8 @@ def main(argv=None) -> int:
                 worst = " ".join(f"{c.x[i]:+.1f}:{c.z[i]:+.1f}{'F' if c.flagged[i] else ''}" for i in bad[:6])
                 mark = "" if lo <= c.per_dof <= hi else " OUT"
                 print(f"{tech:10s} {name:24s} {seed:4d} {vs:6s} {c.per_dof:8.2f} [{lo:4.2f}, {hi:5.2f}] {c.dof:3d} "
-                      f"{c.worst_z:+7.2f} {run.photons:9.3g} {run.stats['target']['stopped_by'][:4]:>4s} {time.perf_counter() - t0:4.0f}  {worst}{mark}",
+                      f"{c.worst_z:+7.2f} {run.photons:9.3g} {run.stats['target']['stopped_by'][:4]:>4s} "
+                      f"{time.perf_counter() - t0:4.0f}  {worst}{mark}",
                       flush=True)
                 rows.append({"technique": tech, "scene": name, "seed": seed, "vs": vs, "chi2": c.chi2, "dof": c.dof,
                              "band": [lo, hi], "weights": c.weights.tolist(), "x": c.x.tolist(), "z": c.z.tolist(),

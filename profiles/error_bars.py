@@ -2,9 +2,10 @@
 
 A run of a scene made with a variance technique (``montecarlo.variance``) is held against an
 independent estimate of the same bins: the stored reference when another technique made it, else
-a run of another technique (:func:`independent_estimate`). Over the bins the scene's target counts (its distance range and floor, read off the
-reference) and that both runs resolve (relative standard error below :data:`MAX_REL`, so that each
-difference is close to normal), with both standard errors,
+a run of another technique (:func:`independent_estimate`). Over the bins the scene's target counts
+(its distance range and floor, read off the reference) and that both runs resolve (relative
+standard error below :data:`MAX_REL`, so that each difference is close to normal), with both
+standard errors,
 
     z_i = (a_i - b_i) / sqrt(se_a,i² + se_b,i²),   chi² = Σ z_i².
 
