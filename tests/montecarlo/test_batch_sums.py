@@ -83,8 +83,9 @@ def test_a_run_file_keeps_the_batch_sums_and_they_give_its_errors_and_flags_agai
 
     spec = TallySpec(plane_nee=PlaneNEE((-6.25, 6.25, 25), 0.5), radial=Radial((0, 6, 12)))
     res = simulate(Medium(1.0, 0.05), 0.0, 6_400, seed=3, tallies=spec, progress=False,
-                   target=Target(0.2, fraction=0.9, r_max=4.0), variance="splitting")
-    assert len(res.stats["rounds"]) > 1  # sums over several rounds
+                   target=Target(0.1, fraction=0.9, r_max=4.0), variance="splitting")
+    assert len(res.stats["rounds"]) > 1  # sums over several rounds (a 20% target is met in the first since
+    # splitting's windows meet photons at checkpoints on plane faces too)
     back = Result.load(res.save(tmp_path / "run"))
     sums, n_b = back.batch_sums("plane_nee")
     assert sums.shape == (64, 25) and n_b.sum() == back.photons
