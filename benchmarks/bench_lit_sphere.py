@@ -7,8 +7,8 @@ Prints figures; run from the repository root:
 Medium: white grapefruit juice, red channel, Narasimhan et al. 2006's raw values (σs = 0.3513,
 σa = 0.0096 per mm, HG g = 0.548, η = 1.33; the models see σs' = σs(1 - g)), on spheres of
 Rσt' = 2 and 8. The exit points are ``--gammas`` polar angles evenly in [0°, 180°]. An evaluation
-is one exit point of one ``exitance_between`` call; a call carries one entry point, and its fixed
-cost (~0.1 ms) is part of the rates. FOM = 1 / (seconds x mean over γ_o of (SE/M)²), SE the
+is one (entry, exit) pair; the quadrature and the estimator evaluate their pairs in blocks
+(``Model.exitance_pairs``), so a call's fixed cost (0.1-1.5 ms) is spread over many pairs. FOM = 1 / (seconds x mean over γ_o of (SE/M)²), SE the
 estimator's standard error from its frames' spread and M the quadrature; its ratio on/off says
 what rejection control buys. The machine is shared: compare ratios, not absolute numbers.
 """
@@ -31,7 +31,8 @@ from bssrdf_ref.render import lit_sphere_estimate, lit_sphere_exitance  # noqa: 
 
 
 class Counted:
-    """A model whose ``exitance_between`` counts the exit points it evaluates."""
+    """A model whose two-point evaluations (``exitance_between``, ``exitance_pairs``) count the
+    pairs they evaluate."""
 
     has_exitance_between = True
 
@@ -41,6 +42,11 @@ class Counted:
     def exitance_between(self, medium, xi, ni, wi, xo, no):
         self.evaluations += int(np.asarray(xo).size // 3)
         return self.model.exitance_between(medium, xi, ni, wi, xo, no)
+
+    def exitance_pairs(self, medium, xi, ni, wi, xo, no):
+        out = self.model.exitance_pairs(medium, xi, ni, wi, xo, no)
+        self.evaluations += int(out.size)
+        return out
 
 
 def main() -> None:
