@@ -18,7 +18,9 @@ from __future__ import annotations
 from bssrdf_ref.geometry import as_geometry
 from bssrdf_ref.medium import Medium
 
-__all__ = ["choose", "choose_variance", "choose_slab_variance", "choose_sphere_variance", "SPHERE_SPLIT_FROM_RADIUS", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
+__all__ = ["choose", "choose_variance", "choose_slab_variance", "choose_sphere_variance", "SPHERE_SPLIT_FROM_RADIUS", "SPHERE_LOW_ALBEDO", "SPHERE_LOW_ALBEDO_SPLIT_FROM_RADIUS",
+           "SPHERE_LOW_ALBEDO_KAPPA_BELOW_RADIUS", "SPHERE_LOW_ALBEDO_KAPPA",
+           "SPHERE_NO_HEAVY_ROULETTE_ALBEDO", "SPHERE_NO_HEAVY_ROULETTE_RADIUS", "SLAB_PILOT_BELOW_ALBEDO", "SLAB_PILOT_THIN_ALBEDO",
            "SLAB_PILOT_THIN", "SLAB_ADJOINT", "choose_for_total", "OPTIMIZE", "PER_BIN_BEYOND_MFP", "PILOT_BELOW_ALBEDO",
            "PILOT_FROM_THETA", "PILOT_FROM_G"]
 
@@ -120,23 +122,88 @@ def choose_slab_variance(medium: Medium, theta_i: float, slab) -> tuple[str | di
 
 
 #: on a sphere, lateral splitting from this radius in transport mean free paths, analog transport
-#: below it (:func:`choose_sphere_variance`)
+#: below it (:func:`choose_sphere_variance`), at reduced albedo >= :data:`SPHERE_LOW_ALBEDO`
 SPHERE_SPLIT_FROM_RADIUS = 8.0
 
+#: below this reduced albedo a sphere is split from :data:`SPHERE_LOW_ALBEDO_SPLIT_FROM_RADIUS`, and
+#: below :data:`SPHERE_LOW_ALBEDO_KAPPA_BELOW_RADIUS` with the chord importance's rate
+#: κ = :data:`SPHERE_LOW_ALBEDO_KAPPA` σtr (:func:`choose_sphere_variance`)
+SPHERE_LOW_ALBEDO = 0.7
+SPHERE_LOW_ALBEDO_SPLIT_FROM_RADIUS = 4.0
+SPHERE_LOW_ALBEDO_KAPPA_BELOW_RADIUS = 32.0
+SPHERE_LOW_ALBEDO_KAPPA = 0.75
 
-def choose_sphere_variance(medium: Medium, theta_i: float, sphere) -> tuple[str, str]:
+#: from this reduced albedo and this radius (mean free paths) a sphere's splitting keeps its windows
+#: from rouletting a photon above its launch weight (``min_level`` = 0, :class:`~montecarlo.variance.Splitting`)
+SPHERE_NO_HEAVY_ROULETTE_ALBEDO = 0.95
+SPHERE_NO_HEAVY_ROULETTE_RADIUS = 32.0
+
+
+def choose_sphere_variance(medium: Medium, theta_i: float, sphere) -> tuple[str | dict, str]:
     """(technique, why) on ``sphere``: lateral splitting, its importance at the chord to the
     photon's radial projection (:mod:`montecarlo.variance.splitting`; the one window technique that
-    serves a sphere: the adjoint's and the pilot's meshes are cells in depth below a plane face),
-    where R >= :data:`SPHERE_SPLIT_FROM_RADIUS` mean free paths; analog transport below.
+    serves a sphere: the adjoint's and the pilot's meshes are cells in depth below a plane face):
 
-    Measured in target runs of the catalogue's sphere scenes (benchmarks/bench_target_runs.py, 10 s
-    each, the machine's 2 cores shared, load 3-7; figure of merit 1 / (error reached² x seconds) of
-    the worst counted bin, splitting over analog): R = 64, α' = 0.5, 0°: 90x (t* 55 s against
-    ~5000 s); R = 16, α' = 0.9, 45°: 6.0x; R = 4, α' = 0.5, 45°: 0.71x (23 tracks a photon; with
-    the importance in the arc length instead of the chord 0.20x); R = 2, α' = 0.99, 0°: 0.71x (arc
-    importance)."""
-    if sphere.radius >= SPHERE_SPLIT_FROM_RADIUS * medium.mean_free_path:
+    * α' >= :data:`SPHERE_LOW_ALBEDO`: the splitting defaults where R >= :data:`SPHERE_SPLIT_FROM_RADIUS`
+      mean free paths, analog transport below; from α' :data:`SPHERE_NO_HEAVY_ROULETTE_ALBEDO` and R
+      :data:`SPHERE_NO_HEAVY_ROULETTE_RADIUS` with ``min_level`` = 0 (no window roulette to more than
+      the launch weight);
+    * α' < :data:`SPHERE_LOW_ALBEDO`: splitting where R >= :data:`SPHERE_LOW_ALBEDO_SPLIT_FROM_RADIUS`,
+      with κ = :data:`SPHERE_LOW_ALBEDO_KAPPA` σtr (a table for :func:`montecarlo.variance.parse`)
+      where R < :data:`SPHERE_LOW_ALBEDO_KAPPA_BELOW_RADIUS`, the defaults at larger R; analog below.
+
+    The splitting default κ = σtr + ln(ρmax/ρ0)/ρmax (1.46 at α' = 0.5) suits the half-space, whose
+    lateral position never exceeds the distance from the entry point. A sphere's radial projection
+    stretches a photon's lateral offset at depth d by R / (R - d): on R = 8 at α' = 0.5 the default
+    made 41-146 tracks a photon, and the far arc came out no sooner than by analog transport.
+    Measured (fixed photons, 4-30 s each, the machine's 2 cores shared; figure of merit
+    1 / (seconds x e²), e the target's quantile, 95%, of the counted great-circle bins' relative
+    errors; the limiting bins the far arc at 6-8 mfp, the backward one at 45°), α' = 0.5, η = 1.3:
+
+    analog, the default, κ = 0.9 (0.73 σtr) and other κ (tracks a photon at κ = 0.9):
+
+    * R = 4, 45°: 14.6, 0.71x analog, 56.7, 34.8 at κ = 0.6 and 35.7 at 1.05 (2.2 tracks);
+    * R = 4, 0°: 22.3, --, 49.8 at κ = 0.92 (5.2 tracks);
+    * R = 8, 0°: 6.3, 8.1, 93.8, 68 at κ = 0.7 and 66 at 1.0 (1.9 tracks);
+    * R = 8, 45°: 2.6, 2.1, 22.2, 18 at κ = 0.7 and 20 at 1.1 (2.9 tracks);
+    * R = 16, 45°: 3.1, 17.4, 66.9, 66.0 at κ = 1.1 (1.6 tracks);
+    * R = 64, 45°: --, 43.5, 33.3 at κ = 0.92 (1.2 tracks).
+
+    Projected seconds to the whole target (2% in 95% of the bins out to 8 mfp, total 0.2%) at the
+    low-albedo κ: 44 s (R = 4, 45°), 50 s (R = 4, 0°), 27 s (R = 8, 0°), 113 s (R = 8, 45°), 37 s
+    (R = 16, 45°). At R = 64 the default was ahead (0.77x for the low κ), so it keeps it. Chi-square
+    of the strip bins against analog runs (R = 4 and 8 at 45°, R = 8 at 0°): within the 0.001-0.999
+    quantiles. At α' >= 0.7 the earlier measurements stand (10 s target runs, the same figure of
+    merit, splitting over analog): R = 64, α' = 0.5, 0°: 90x; R = 16, α' = 0.9, 45°: 6.0x; R = 2,
+    α' = 0.99, 0°: 0.71x (arc importance); α' = 0.99, R = 64, 45°: the default κ 1.4x analog, 0.75σtr
+    0.48x.
+
+    ``min_level`` = 0 at α' = 0.99, R = 64: the stored 45° reference had reached its bins (0.98%) but
+    its total only at the time limit (0.17%), one batch 4.5% above the median: a roulette survivor of
+    a level far below 0 (the plane term's fall-off away from the plane of incidence) carrying 2^-j
+    launch weights. 3e6 photons, 20 s, with and without it: the total's figure of merit 6.3x (45°)
+    and 6.0x (0°), the roulette's standard error 2.4e-3 -> 2.1e-4 (both), the worst bins' figure of
+    merit 57 against 56 and 67 against 68, the tracks a photon 3.1-3.2 in each (projected seconds to
+    the whole target 44 s and 37 s, the bins binding). At α' = 0.5, R = 8, 45° (κ = 0.75 σtr) it
+    changed neither figure of merit (bins 25 against 23.5); at α' = 0.9 it is not measured."""
+    r = sphere.radius / medium.mean_free_path
+    if medium.albedo_reduced < SPHERE_LOW_ALBEDO:
+        if r < SPHERE_LOW_ALBEDO_SPLIT_FROM_RADIUS:
+            return "none", (f"analog transport: a sphere of R < {SPHERE_LOW_ALBEDO_SPLIT_FROM_RADIUS:g} mean free "
+                            f"paths at α' < {SPHERE_LOW_ALBEDO:g}")
+        if r < SPHERE_LOW_ALBEDO_KAPPA_BELOW_RADIUS:
+            kappa = SPHERE_LOW_ALBEDO_KAPPA * medium.sigma_tr
+            return {"method": "splitting", "kappa": kappa}, (
+                f"lateral splitting at the chord, κ = {SPHERE_LOW_ALBEDO_KAPPA:g} σtr: a sphere of "
+                f"{SPHERE_LOW_ALBEDO_SPLIT_FROM_RADIUS:g} <= R < {SPHERE_LOW_ALBEDO_KAPPA_BELOW_RADIUS:g} mean free "
+                f"paths at α' < {SPHERE_LOW_ALBEDO:g}")
+        return "splitting", (f"lateral splitting at the chord: a sphere of R >= "
+                             f"{SPHERE_LOW_ALBEDO_KAPPA_BELOW_RADIUS:g} mean free paths")
+    if medium.albedo_reduced >= SPHERE_NO_HEAVY_ROULETTE_ALBEDO and r >= SPHERE_NO_HEAVY_ROULETTE_RADIUS:
+        return {"method": "splitting", "min_level": 0}, (
+            f"lateral splitting at the chord, no window roulette above the launch weight: a sphere of R >= "
+            f"{SPHERE_NO_HEAVY_ROULETTE_RADIUS:g} mean free paths at α' >= {SPHERE_NO_HEAVY_ROULETTE_ALBEDO:g}")
+    if r >= SPHERE_SPLIT_FROM_RADIUS:
         return "splitting", (f"lateral splitting at the chord: a sphere of R >= {SPHERE_SPLIT_FROM_RADIUS:g} mean "
                              "free paths")
     return "none", f"analog transport: a sphere of R < {SPHERE_SPLIT_FROM_RADIUS:g} mean free paths"

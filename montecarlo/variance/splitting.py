@@ -77,6 +77,15 @@ class Splitting(Technique):
     the tracks per photon stay at a few, and the relative error of a far bin grows slowly instead
     of exponentially (benchmarks/bench_tracer.py --study).
 
+    ``min_level`` (None: -max_level, the levels' own windows): the levels below it take its window,
+    so the windows never roulette a photon to more than 2^-min_level launch weights. With the plane
+    term a photon that wanders far from the plane of incidence reaches levels far below 0, and the
+    roulette survivor there carries 2^-j launch weights into the total (measured on a sphere of
+    R = 64 mean free paths, α' = 0.99, 45°: a batch of 440,000 photons 4.5% above the median from one
+    family, the total at 0.17% after 120 s; 3e6 photons: the roulette's standard error 2.4e-3 with
+    the levels' own windows, 4.0e-4 with min_level = -3, 2.1e-4 with 0; the total's figure of merit
+    4.7x and 6.3x, the worst bins' within the runs' spread: montecarlo.estimators.choose_sphere_variance).
+
     It changes only the variance, never the expected values (tests/montecarlo/test_estimators.py).
     """
 
@@ -86,6 +95,7 @@ class Splitting(Technique):
     rho_max: float | None = None
     plane: float | None = None
     max_level: int = 30
+    min_level: int | None = None
 
     name = "splitting"
     geometries = ("halfspace", "slab", "sphere")  # lateral on plane faces, in the chart on a sphere
@@ -129,6 +139,8 @@ class Splitting(Technique):
             raise ValueError(f"splitting rho0 must be > 0; got {rho0}")
         out = {"kappa": kappa, "power": float(self.power), "rho0": rho0, "rho_max": rho_max, "plane": plane,
                "max_level": _max_level(self.max_level)}
+        if self.min_level is not None:  # recorded only when set: the runs before it keep their records
+            out["min_level"] = _min_level(self.min_level, out["max_level"])
         g = as_geometry(geometry)
         if g.kind == "sphere":  # the tallies' reach in arc length as the chord of the importance
             if self.rho_max is None:
@@ -152,6 +164,14 @@ def _max_level(v) -> int:
         raise ValueError(f"splitting max_level must be an integer >= 0; got {v!r}")
     if not 0 <= int(v) <= 60:
         raise ValueError(f"splitting max_level must be an integer in [0, 60]; got {int(v)}")
+    return int(v)
+
+
+def _min_level(v, max_level: int) -> int:
+    if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) or (isinstance(v, float) and v.is_integer())):
+        raise ValueError(f"splitting min_level must be an integer in [-max_level, 0]; got {v!r}")
+    if not -max_level <= int(v) <= 0:
+        raise ValueError(f"splitting min_level must be an integer in [{-max_level}, 0]; got {int(v)}")
     return int(v)
 
 
@@ -201,13 +221,16 @@ class ChordLevels(LateralLevels):
         return super().parameters() + [self.radius]
 
 
-def lateral_windows(kappa, power, rho0, rho_max, plane, max_level, radius=None) -> WeightWindows:
-    """Windows [W_j / 2, 2 W_j], W_j = 2^-j, survival W_j, on the levels of :class:`LateralLevels`
+def lateral_windows(kappa, power, rho0, rho_max, plane, max_level, radius=None, min_level=None) -> WeightWindows:
+    """Windows [W_j / 2, 2 W_j], W_j = 2^-max(j, min_level) (``min_level`` None: 2^-j), survival W_j,
+    on the levels of :class:`LateralLevels`
     (``radius`` None), or of :class:`ChordLevels` on a sphere of ``radius``, where a flight also meets
     its window every :data:`~montecarlo.variance.windows.CHECKPOINT` mean free paths and at each
     internal reflection, and a family makes at most :data:`SPHERE_MAX_TRACKS` tracks (a chord across
     the sphere, straight or reflected, spans many levels without a collision)."""
     j = np.arange(-max_level, max_level + 1)
+    if min_level is not None:
+        j = np.maximum(j, min_level)
     target = 0.5 ** j.astype(np.float64)
     if radius is None:
         mesh = LateralLevels(kappa, power, rho0, rho_max, plane, max_level)
