@@ -62,7 +62,8 @@ def test_the_sphere_scenes_load():
     assert len(cat) == 36
     for sc in cat.values():
         assert sc.regime == "sphere" and sc.plane_estimator == "strip"
-        assert (sc.variance is not None) == (sc.geometry.radius >= 8.0)  # splitting from R = 8 mfp
+        # splitting from R = 8 mfp, at α' < 0.7 from R = 4 (montecarlo.estimators.choose_sphere_variance)
+        assert (sc.variance is not None) == (sc.geometry.radius >= (4.0 if sc.medium.albedo_reduced < 0.7 else 8.0))
         spec = sc.tally_spec()
         spec.check_geometry(sc.geometry)  # every bin within πR
         t = sc.target()
