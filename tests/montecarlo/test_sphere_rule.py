@@ -8,7 +8,8 @@ splitting settings it brought, measured in its docstring:
   when set, validated;
 * both settings against analog transport on a sphere: chi-square of independent runs' great-circle
   bins over the bins both resolve, between its 0.001 and 0.999 quantiles (false failure 0.002 per
-  case), totals |z| < 4 (6.3e-5);
+  case), totals |z| < 4 (6.3e-5); at α' = 0.5, R = 4 the splitting run's bins scaled by 0.97 gave
+  chi-square 105 against the 0.999 quantile 64 (33 bins), unscaled 45;
 * the low-albedo κ on R = 8, α' = 0.5 makes a few tracks a photon where the default makes tens (the
   work that put the far arc out of reach of the 120 s limit).
 """
@@ -85,7 +86,7 @@ def _z(a, b):
 
 
 @pytest.mark.parametrize("medium, radius, cfg, n_analog, n_split", [
-    (LOW, 4.0, variance.Splitting(kappa=SPHERE_LOW_ALBEDO_KAPPA * LOW.sigma_tr), 2_000_000, 400_000),
+    (LOW, 4.0, variance.Splitting(kappa=SPHERE_LOW_ALBEDO_KAPPA * LOW.sigma_tr), 8_000_000, 1_600_000),
     (Medium(sigma_s=0.9, sigma_a=0.1, g=0.0, eta=1.3), 2.0, variance.Splitting(min_level=0), 160_000, 40_000),
 ])
 def test_the_settings_agree_with_analog(medium, radius, cfg, n_analog, n_split, bins_chi2):
