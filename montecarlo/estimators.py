@@ -171,7 +171,10 @@ def choose_sphere_variance(medium: Medium, theta_i: float, sphere) -> tuple[str 
 
     Projected seconds to the whole target (2% in 95% of the bins out to 8 mfp, total 0.2%) at the
     low-albedo κ: 44 s (R = 4, 45°), 50 s (R = 4, 0°), 27 s (R = 8, 0°), 113 s (R = 8, 45°), 37 s
-    (R = 16, 45°). At R = 64 the default was ahead (0.77x for the low κ), so it keeps it. Chi-square
+    (R = 16, 45°); in target runs (profiles.trace_scene, 120 s limit, 2026-12-22), every one met by the
+    target: R = 4 45° 56 s (analog: 2.9% at 120 s), R = 4 0° 50 s (analog 113 s), R = 8 0° 46 s (2.6% at
+    120 s), R = 8 45° 102 s (6.3%; the default again: 5.9% at 120 s), R = 16 45° 68 s (3.0%), R = 16 0°
+    45 s (59 s). At R = 64 the default was ahead (0.77x for the low κ), so it keeps it. Chi-square
     of the strip bins against analog runs (R = 4 and 8 at 45°, R = 8 at 0°): within the 0.001-0.999
     quantiles. At α' >= 0.7 the earlier measurements stand (10 s target runs, the same figure of
     merit, splitting over analog): R = 64, α' = 0.5, 0°: 90x; R = 16, α' = 0.9, 45°: 6.0x; R = 2,
@@ -184,7 +187,8 @@ def choose_sphere_variance(medium: Medium, theta_i: float, sphere) -> tuple[str 
     launch weights. 3e6 photons, 20 s, with and without it: the total's figure of merit 6.3x (45°)
     and 6.0x (0°), the roulette's standard error 2.4e-3 -> 2.1e-4 (both), the worst bins' figure of
     merit 57 against 56 and 67 against 68, the tracks a photon 3.1-3.2 in each (projected seconds to
-    the whole target 44 s and 37 s, the bins binding). At α' = 0.5, R = 8, 45° (κ = 0.75 σtr) it
+    the whole target 44 s and 37 s, the bins binding); target runs: 45° 45 s (the default again: the
+    total 0.29% at 120 s), 0° 41 s (the default's stored run 35 s). At α' = 0.5, R = 8, 45° (κ = 0.75 σtr) it
     changed neither figure of merit (bins 25 against 23.5); at α' = 0.9 it is not measured."""
     r = sphere.radius / medium.mean_free_path
     if medium.albedo_reduced < SPHERE_LOW_ALBEDO:
