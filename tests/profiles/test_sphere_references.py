@@ -11,15 +11,11 @@ import profiles
 from profiles.store import reference_path
 
 SPHERES = profiles.scene_names(geometry="sphere")
-#: the references that the time limit stopped before their target (traced 2026-12-22 on the shared
-#: 2 cores): low albedo on the mid-size spheres, where analog transport (R < 8) or the chord
-#: importance (R >= 8) reaches the far side of the arc too slowly. strict: a reference traced to its
-#: target again turns its entry into a failure, to be removed from here.
-UNMET = {"sphere-ap0p5-r4-t45-eta1p3": "2.9% reached in 120 s (analog)",
-         "sphere-ap0p5-r8-t0-eta1p3": "2.6% reached in 120 s (splitting)",
-         "sphere-ap0p5-r8-t45-eta1p3": "6.3% reached in 120 s (splitting)",
-         "sphere-ap0p5-r16-t45-eta1p3": "3.0% reached in 120 s (splitting)",
-         "sphere-ap0p99-r64-t45-eta1p3": "met only as the time limit stopped it (the total at 0.17%)"}
+#: the references that the time limit stopped before their target, with the precision each reached;
+#: strict: a reference traced to its target again turns its entry into a failure, to be removed from
+#: here. Empty since the sphere rule by albedo (montecarlo.estimators.choose_sphere_variance; the five
+#: low-albedo and large-sphere scenes it listed were traced to their targets on 2026-12-22)
+UNMET: dict[str, str] = {}
 
 
 def test_the_catalogue_has_the_36_spheres():
