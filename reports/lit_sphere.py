@@ -62,7 +62,7 @@ from profiles import lit_spheres  # noqa: E402
 
 from .common import Figure, _code_hash, _plugin_hash, model_style, save_figure, short_label  # noqa: E402
 
-__all__ = ["FIGURES", "PIXELS", "ELEVATION", "SAMPLES", "FRAMES", "view_gamma", "image_from_bins", "image_rmse",
+__all__ = ["FIGURES", "PIXELS", "ELEVATION", "SAMPLES", "FRAMES", "view_gamma", "image_rmse",
            "relative_l2", "references", "model_results", "collect", "build", "CSV_COLUMNS"]
 
 FIGURES = ("lit-sphere-images", "lit-sphere-profiles")
@@ -88,13 +88,6 @@ def view_gamma(pixels: int = PIXELS, elevation: float = ELEVATION) -> np.ndarray
     z = y * math.cos(e) + depth * math.sin(e)  # the visible point's component along the light's -direction
     g = np.arccos(np.clip(z, -1.0, 1.0))
     return np.where(x * x + y * y < 1.0, g, np.nan)
-
-
-def image_from_bins(edges, values, radius: float, gamma) -> np.ndarray:
-    """The binned M(γ) at the pixels' γ (:func:`bssrdf_ref.render.sphere.binned_curve_at`)."""
-    from bssrdf_ref.render.sphere import binned_curve_at
-
-    return binned_curve_at(edges, values, radius, gamma)
 
 
 def image_rmse(img, ref, exposure: float, mask) -> float:
@@ -195,6 +188,8 @@ def model_results(models, refs: dict, cache_dir: Path | None = None) -> dict:
 def collect(models, data_dir=None, cache_dir: Path | None = None) -> dict:
     """Every number of the family: per radius the reference image and per model its images and
     errors (module docstring)."""
+    from bssrdf_ref.render.sphere import binned_curve_at
+
     refs = references(data_dir)
     results = model_results(models, refs, cache_dir)
     gamma = view_gamma()
@@ -204,7 +199,7 @@ def collect(models, data_dir=None, cache_dir: Path | None = None) -> dict:
         if isinstance(ref, str):
             cells[r] = {"missing": ref}
             continue
-        img_ref = np.stack([image_from_bins(ref["edges"], v, r, gamma) for v in ref["value"]], axis=-1)
+        img_ref = np.stack([binned_curve_at(ref["edges"], v, r, gamma) for v in ref["value"]], axis=-1)
         exposure = auto_exposure(img_ref)
         areas = _areas(ref["edges"], r)
         cell = {"reference": img_ref, "exposure": exposure, "edges": ref["edges"], "value": ref["value"],

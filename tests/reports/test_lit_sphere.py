@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from bssrdf_ref.render.sphere import binned_curve_at
 from reports import lit_sphere as ls
 
 
@@ -32,9 +33,9 @@ def test_an_exponential_in_gamma_is_drawn_exactly():
     edges = np.linspace(0.0, math.pi * radius, 19)
     centres = 0.5 * (edges[1:] + edges[:-1]) / radius
     gamma = np.linspace(centres[0], centres[-1], 57)
-    img = ls.image_from_bins(edges, 2.0 * np.exp(-1.7 * centres), radius, gamma)
+    img = binned_curve_at(edges, 2.0 * np.exp(-1.7 * centres), radius, gamma)
     assert np.allclose(img, 2.0 * np.exp(-1.7 * gamma), rtol=1e-12)
-    assert ls.image_from_bins(edges, np.exp(-centres), radius, np.array([np.nan]))[0] == 0.0
+    assert binned_curve_at(edges, np.exp(-centres), radius, np.array([np.nan]))[0] == 0.0
 
 
 def test_the_metrics():
